@@ -1,0 +1,194 @@
+"""Artifact I/O shared by all stages: atomic writes, versioned Parquet schemas, poses, JSON.
+
+Rules (see docs/ARTIFACTS.md):
+
+- Every table has a module-level ``pyarrow`` schema carrying ``funcgrasp.schema: <name>/v<k>`` in
+  its metadata; ``write_table`` casts to it and ``read_table`` checks the name and casts back
+  (Parquet renames list children, so the cast restores ``element``).
+- A 4x4 pose is ``fixed_size_list<float64>[16]`` row-major (``POSE_TYPE``).
+- Outputs are written to a temporary sibling and renamed, so a killed stage leaves no half file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from fgcore.errors import ArtifactError
+
+SCHEMA_KEY = b"funcgrasp.schema"
+
+POSE_TYPE = pa.list_(pa.field("element", pa.float64()), 16)
+"""A 4x4 homogeneous transform, row-major, as a fixed-size list of 16 float64."""
+
+VEC3_TYPE = pa.list_(pa.field("element", pa.float64()), 3)
+"""A 3-vector as a fixed-size list of 3 float64."""
+
+
+def schema(name: str, fields: list[pa.Field]) -> pa.Schema:
+    """A table schema tagged ``funcgrasp.schema: name`` (e.g. ``"objects/v1"``)."""
+    if "/v" not in name:
+        raise ValueError(f"schema name {name!r} must look like 'table/v1'")
+    return pa.schema(fields, metadata={SCHEMA_KEY: name.encode()})
+
+
+def schema_name(s: pa.Schema) -> str | None:
+    """The ``funcgrasp.schema`` tag of a schema, or None."""
+    meta = s.metadata or {}
+    value = meta.get(SCHEMA_KEY)
+    return value.decode() if value is not None else None
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
+
+    On an exception the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | Path) -> Iterator[Path]:
+    """Yield a fresh temporary directory beside ``path``; on success it replaces ``path`` whole.
+
+    Use for a stage's output folder: a killed stage leaves the previous folder (or none), never a
+    mix. On an exception the temporary directory is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    try:
+        yield tmp
+        if path.exists():
+            old = path.with_name(f".{path.name}.old")
+            if old.exists():
+                shutil.rmtree(old)
+            os.replace(path, old)
+            os.replace(tmp, path)
+            shutil.rmtree(old)
+        else:
+            os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+
+
+def write_table(data: pa.Table | Mapping[str, Any], table_schema: pa.Schema, path: str | Path) -> None:
+    """Write ``data`` (a Table or a column mapping) cast to ``table_schema`` atomically as Parquet."""
+    if not isinstance(data, pa.Table):
+        data = pa.table({f.name: data[f.name] for f in table_schema}, schema=table_schema)
+    else:
+        data = data.select([f.name for f in table_schema]).cast(table_schema)
+    data = data.replace_schema_metadata(table_schema.metadata)
+    with atomic_path(path) as tmp:
+        pq.write_table(data, tmp, compression="zstd")
+
+
+def read_table(path: str | Path, table_schema: pa.Schema) -> pa.Table:
+    """Read a Parquet artifact, check its ``funcgrasp.schema`` tag and cast it to ``table_schema``."""
+    path = Path(path)
+    if not path.is_file():
+        raise ArtifactError(f"{path}: artifact not found")
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:  # pyarrow raises several types for corrupt files
+        raise ArtifactError(f"{path}: not a readable Parquet file ({type(exc).__name__})") from None
+    want, got = schema_name(table_schema), schema_name(table.schema)
+    if got != want:
+        raise ArtifactError(f"{path}: schema is {got!r}, expected {want!r}")
+    missing = [f.name for f in table_schema if f.name not in table.column_names]
+    if missing:
+        raise ArtifactError(f"{path}: missing column {missing[0]!r}")
+    return table.select([f.name for f in table_schema]).cast(table_schema)
+
+
+def poses_to_arrow(poses: np.ndarray) -> pa.Array:
+    """(N, 4, 4) float -> ``POSE_TYPE`` array (row-major)."""
+    poses = np.asarray(poses, dtype=np.float64)
+    if poses.ndim != 3 or poses.shape[1:] != (4, 4):
+        raise ValueError(f"poses must be (N, 4, 4), got {poses.shape}")
+    flat = pa.array(poses.reshape(-1), type=pa.float64())
+    return pa.FixedSizeListArray.from_arrays(flat, type=POSE_TYPE)
+
+
+def arrow_to_poses(column: pa.Array | pa.ChunkedArray) -> np.ndarray:
+    """``POSE_TYPE`` column -> (N, 4, 4) float64."""
+    return fixed_list_to_numpy(column, 16).reshape(-1, 4, 4)
+
+
+def vectors_to_arrow(vectors: np.ndarray) -> pa.Array:
+    """(N, 3) float -> ``VEC3_TYPE`` array."""
+    vectors = np.asarray(vectors, dtype=np.float64).reshape(-1, 3)
+    return pa.FixedSizeListArray.from_arrays(pa.array(vectors.reshape(-1)), type=VEC3_TYPE)
+
+
+def fixed_list_to_numpy(column: pa.Array | pa.ChunkedArray, size: int) -> np.ndarray:
+    """A fixed-size-list column -> (N, size) float64."""
+    if isinstance(column, pa.ChunkedArray):
+        column = column.combine_chunks()
+    if len(column) == 0:
+        return np.zeros((0, size))
+    return np.asarray(column.flatten().to_numpy(zero_copy_only=False), dtype=np.float64).reshape(-1, size)
+
+
+def write_json(obj: Any, path: str | Path) -> None:
+    """Write ``obj`` as sorted, indented JSON atomically (metrics files, reports)."""
+    text = json.dumps(_jsonable(obj), indent=2, sort_keys=True) + "\n"
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+def read_json(path: str | Path) -> Any:
+    """Read a JSON artifact with a one-line error if missing or malformed."""
+    path = Path(path)
+    if not path.is_file():
+        raise ArtifactError(f"{path}: artifact not found")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ArtifactError(f"{path}: not valid JSON (line {exc.lineno})") from None
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        value = float(obj)
+        return round(value, 6) if np.isfinite(value) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
+def require(path: str | Path, made_by: str) -> Path:
+    """Return ``path`` if it exists, else a one-line error naming the dvc target that makes it."""
+    path = Path(path)
+    if not path.exists():
+        raise ArtifactError(f"{path}: missing; run `dvc repro {made_by}` first")
+    return path

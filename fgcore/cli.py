@@ -1,0 +1,63 @@
+"""The ``funcgrasp`` command line: one subcommand per module in ``stages/``.
+
+Every module ``stages/<name>.py`` that defines ``main`` becomes ``funcgrasp <name>`` (snake_case,
+the same name as its dvc.yaml stage, params.yaml section and ``artifacts/<name>/`` folder).
+Stage modules import heavy libraries inside ``main`` so ``funcgrasp --help`` stays fast.
+A ``FuncGraspError`` is printed as one line on stderr and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import logging
+import pkgutil
+import sys
+
+import typer
+
+from fgcore.errors import FuncGraspError
+
+app = typer.Typer(
+    help="FuncGrasp: dense grasps on unseen objects from one annotated example. One command per DVC stage.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _guard(fn):
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except FuncGraspError as exc:
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(code=2) from None
+
+    return wrapper
+
+
+def _register() -> None:
+    import stages
+
+    for info in sorted(pkgutil.iter_modules(stages.__path__), key=lambda m: m.name):
+        if info.name.startswith("_"):
+            continue
+        module = importlib.import_module(f"stages.{info.name}")
+        fn = getattr(module, "main", None)
+        if fn is None:
+            continue
+        doc = (module.__doc__ or "").strip().splitlines()
+        app.command(info.name, help=fn.__doc__ or (doc[0] if doc else None))(_guard(fn))
+
+
+def main() -> None:
+    """Entry point of the ``funcgrasp`` script."""
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", stream=sys.stderr)
+    _register()
+    app()
+
+
+if __name__ == "__main__":
+    main()
