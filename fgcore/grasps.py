@@ -1,0 +1,105 @@
+"""The grasps table (``grasps/v1``): one row per grasp, shared by labels, NSGF output and evaluation.
+
+Poses are ``T_obj_gripper`` in the object's metric canonical frame (docs/DESIGN.md) unless a
+stage says otherwise; ``T_cam_gripper`` is filled where a camera is known (predict).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+import pyarrow as pa
+
+from fgcore import gripper
+from fgcore.artifacts import (
+    POSE_TYPE,
+    VEC3_TYPE,
+    arrow_to_poses,
+    poses_to_arrow,
+    read_table,
+    schema,
+    vectors_to_arrow,
+    write_table,
+)
+
+GRASPS_SCHEMA = schema(
+    "grasps/v1",
+    [
+        pa.field("grasp_id", pa.int64(), nullable=False),
+        pa.field("object_id", pa.string()),
+        pa.field("T_obj_gripper", POSE_TYPE, nullable=False),
+        pa.field("T_cam_gripper", POSE_TYPE),
+        pa.field("width", pa.float64(), nullable=False),
+        pa.field("contact_left", VEC3_TYPE),
+        pa.field("contact_right", VEC3_TYPE),
+        pa.field("success", pa.bool_()),
+        pa.field("failure_reason", pa.string()),
+        pa.field("validity", pa.float64()),
+        pa.field("confidence", pa.float64()),
+        pa.field("rank", pa.int64()),
+        pa.field("origin", pa.string()),
+    ],
+)
+"""success: simulator or label verdict (null: not judged); failure_reason: the simulator's reason
+(null on success); validity: NSGF q (logit > 0 is valid); confidence: shape-aware confidence used
+for ranking; rank: 0 = best; origin: where the grasp came from ("acronym_flex", "antipodal_sim",
+"nsgf", "transfer", "baseline_fixed", "baseline_antipodal", ...)."""
+
+
+def make_grasps_table(
+    T_obj_gripper: np.ndarray,
+    width: np.ndarray,
+    *,
+    object_id: str | None = None,
+    origin: str,
+    success: Sequence[bool | None] | np.ndarray | None = None,
+    failure_reason: Sequence[str | None] | None = None,
+    validity: np.ndarray | None = None,
+    confidence: np.ndarray | None = None,
+    rank: np.ndarray | None = None,
+    T_cam_gripper: np.ndarray | None = None,
+) -> pa.Table:
+    """Build a ``grasps/v1`` table from (N, 4, 4) poses and (N,) widths plus optional columns."""
+    T = np.asarray(T_obj_gripper, dtype=np.float64).reshape(-1, 4, 4)
+    w = np.asarray(width, dtype=np.float64).reshape(-1)
+    n = len(T)
+    c = gripper.contacts(T, w)
+
+    def opt(values, typ):
+        if values is None:
+            return pa.nulls(n, type=typ)
+        return pa.array(list(np.asarray(values).tolist()) if not isinstance(values, list) else values, type=typ)
+
+    cols = {
+        "grasp_id": pa.array(np.arange(n, dtype=np.int64)),
+        "object_id": pa.array([object_id] * n, type=pa.string()),
+        "T_obj_gripper": poses_to_arrow(T),
+        "T_cam_gripper": poses_to_arrow(T_cam_gripper) if T_cam_gripper is not None else pa.nulls(n, type=POSE_TYPE),
+        "width": pa.array(w),
+        "contact_left": vectors_to_arrow(c[:, 0]),
+        "contact_right": vectors_to_arrow(c[:, 1]),
+        "success": opt(success, pa.bool_()),
+        "failure_reason": pa.array(list(failure_reason), type=pa.string()) if failure_reason is not None else pa.nulls(n, type=pa.string()),
+        "validity": opt(validity, pa.float64()),
+        "confidence": opt(confidence, pa.float64()),
+        "rank": opt(rank, pa.int64()),
+        "origin": pa.array([origin] * n, type=pa.string()),
+    }
+    return pa.table(cols, schema=GRASPS_SCHEMA)
+
+
+def write_grasps(table: pa.Table, path: str | Path) -> None:
+    """Write a ``grasps/v1`` table atomically."""
+    write_table(table, GRASPS_SCHEMA, path)
+
+
+def read_grasps(path: str | Path) -> pa.Table:
+    """Read and cast a ``grasps/v1`` table (one-line error if missing or of another schema)."""
+    return read_table(path, GRASPS_SCHEMA)
+
+
+def poses_and_widths(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 4, 4) ``T_obj_gripper`` and (N,) widths of a grasps table."""
+    return arrow_to_poses(table.column("T_obj_gripper")), table.column("width").to_numpy().astype(np.float64)
