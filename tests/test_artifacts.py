@@ -1,0 +1,81 @@
+"""Artifact I/O: atomic writes, schema tags, cast on read, pose round trips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from fgcore.artifacts import (
+    POSE_TYPE,
+    arrow_to_poses,
+    atomic_dir,
+    atomic_path,
+    poses_to_arrow,
+    read_json,
+    read_table,
+    schema,
+    write_json,
+    write_table,
+)
+from fgcore.errors import ArtifactError
+
+DEMO = schema("demo/v1", [pa.field("name", pa.string()), pa.field("pose", POSE_TYPE)])
+
+
+def test_table_round_trip_and_bytes(tmp_path):
+    rng = np.random.default_rng(0)
+    poses = rng.normal(size=(5, 4, 4))
+    data = {"name": pa.array(list("abcde")), "pose": poses_to_arrow(poses)}
+    write_table(data, DEMO, tmp_path / "a.parquet")
+    write_table(data, DEMO, tmp_path / "b.parquet")
+    assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()
+    table = read_table(tmp_path / "a.parquet", DEMO)
+    assert table.schema.field("pose").type == POSE_TYPE
+    np.testing.assert_array_equal(arrow_to_poses(table.column("pose")), poses)
+
+
+def test_read_rejects_wrong_schema_and_missing(tmp_path):
+    other = schema("other/v1", [pa.field("name", pa.string())])
+    write_table({"name": pa.array(["x"])}, other, tmp_path / "o.parquet")
+    with pytest.raises(ArtifactError, match="schema is 'other/v1', expected 'demo/v1'"):
+        read_table(tmp_path / "o.parquet", DEMO)
+    with pytest.raises(ArtifactError, match="artifact not found"):
+        read_table(tmp_path / "none.parquet", DEMO)
+    (tmp_path / "junk.parquet").write_text("not parquet")
+    with pytest.raises(ArtifactError, match="not a readable Parquet file"):
+        read_table(tmp_path / "junk.parquet", DEMO)
+
+
+def test_atomic_path_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "x.txt"
+    target.write_text("old")
+    with pytest.raises(RuntimeError):
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise RuntimeError("killed")
+    assert target.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.txt"]
+
+
+def test_atomic_dir_replaces_whole(tmp_path):
+    out = tmp_path / "stage"
+    with atomic_dir(out) as d:
+        (d / "a").write_text("1")
+    with pytest.raises(RuntimeError):
+        with atomic_dir(out) as d:
+            (d / "b").write_text("2")
+            raise RuntimeError("killed")
+    assert sorted(p.name for p in out.iterdir()) == ["a"]
+    with atomic_dir(out) as d:
+        (d / "c").write_text("3")
+    assert sorted(p.name for p in out.iterdir()) == ["c"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["stage"]
+
+
+def test_json_round_trip(tmp_path):
+    write_json({"b": np.float32(0.5), "a": [np.int64(2), np.nan]}, tmp_path / "m.json")
+    assert read_json(tmp_path / "m.json") == {"a": [2, None], "b": 0.5}
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(ArtifactError, match="not valid JSON"):
+        read_json(tmp_path / "bad.json")
