@@ -1,0 +1,1 @@
+"""Evaluation: omni-grasp and best-grasp success in simulation, intervals, baselines, report."""

@@ -1,0 +1,77 @@
+"""Success-rate statistics: Wilson intervals and the paper's omni/best aggregates.
+
+s_omni (paper Sec. IV-A): per category, the mean over objects of (successes / valid grasps);
+s_best: the share of objects whose top-ranked grasp succeeds. Intervals are 95% Wilson score
+intervals; for s_omni (a mean of per-object rates) the interval is the Wilson interval of the
+pooled count when one object is scored, else a normal interval over objects widened to cover the
+per-object sampling error (documented in docs/evaluation.md).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+Z95 = 1.959963984540054
+
+
+def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """95% Wilson score interval (lo, hi) for ``successes`` out of ``n``; (0, 1) when n = 0."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = successes / n
+    denom = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclass(frozen=True)
+class Rate:
+    """A success rate with its 95% interval and the counts behind it."""
+
+    value: float
+    lo: float
+    hi: float
+    n: int
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "lo": self.lo, "hi": self.hi, "n": self.n}
+
+
+def binomial_rate(successes: int, n: int) -> Rate:
+    """A plain success rate with its Wilson interval (NaN value when n = 0)."""
+    lo, hi = wilson(successes, n)
+    return Rate(successes / n if n else float("nan"), lo, hi, int(n))
+
+
+def mean_of_rates(successes: np.ndarray, trials: np.ndarray) -> Rate:
+    """s_omni: the mean over objects of per-object rates, with a 95% interval.
+
+    Parameters
+    ----------
+    successes, trials : (M,) per-object counts of successful and scored grasps; objects with no
+        scored grasp are skipped (they are reported separately as grasp counts of 0).
+
+    The interval combines the spread across objects (normal, standard error of the mean) with
+    each object's own Wilson half-width (root-sum-square, divided by M): conservative when the
+    per-object rates come from a sample of that object's grasps.
+    """
+    s = np.asarray(successes, dtype=np.float64)
+    n = np.asarray(trials, dtype=np.float64)
+    keep = n > 0
+    s, n = s[keep], n[keep]
+    m = len(n)
+    if m == 0:
+        return Rate(float("nan"), 0.0, 1.0, 0)
+    rates = s / n
+    mean = float(rates.mean())
+    if m == 1:
+        lo, hi = wilson(int(s[0]), int(n[0]))
+        return Rate(mean, lo, hi, 1)
+    half_obj = np.array([0.5 * (w[1] - w[0]) for w in (wilson(int(a), int(b)) for a, b in zip(s, n))])
+    se_between = rates.std(ddof=1) / math.sqrt(m)
+    half = math.sqrt((Z95 * se_between) ** 2 + float(np.sum(half_obj**2)) / m**2)
+    return Rate(mean, max(0.0, mean - half), min(1.0, mean + half), m)

@@ -1,0 +1,70 @@
+"""Primitive-based grasp transfer on cylinders of known size."""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from fgcore import gripper
+from fgcore.transfer.primitive_transfer import nearest_primitive, select_per_primitive, transfer_grasps
+from fgcore.transfer.surface import closest_fn
+
+
+def side_grasps(radius, n=16, z=0.0):
+    """Horizontal grasps across a z-axis cylinder of ``radius``: contacts on opposite sides."""
+    ang = np.linspace(0, np.pi, n, endpoint=False)
+    b = np.stack([np.cos(ang), np.sin(ang), np.zeros(n)], axis=1)
+    left = -radius * b + [0, 0, z]
+    approach = np.stack([-np.sin(ang), np.cos(ang), np.zeros(n)], axis=1)
+    w = np.full(n, 2 * radius)
+    return gripper.grasp_pose(left, approach, b, w), w
+
+
+def ring_centres(radius, k=8, z=0.0):
+    ang = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    return np.stack([radius * np.cos(ang), radius * np.sin(ang), np.full(k, z)], axis=1)
+
+
+def test_identity_transfer_keeps_grasps():
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=128)
+    T, w = side_grasps(0.03)
+    centres = ring_centres(0.03)
+    res = transfer_grasps(T, w, centres, centres, closest_fn(cyl))
+    assert len(res.T) == len(T)
+    np.testing.assert_allclose(res.width, w, atol=5e-4)
+    assert gripper.grasp_distance(res.T, T[res.source_index]).max() < 2e-3
+
+
+def test_transfer_to_thinner_shifted_cylinder():
+    src = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=128)
+    tgt = trimesh.creation.cylinder(radius=0.02, height=0.1, sections=128)
+    tgt.apply_translation([0.0, 0.0, 0.01])
+    T, w = side_grasps(0.03, z=0.0)
+    res = transfer_grasps(T, w, ring_centres(0.03, z=0.0), ring_centres(0.02, z=0.01), closest_fn(tgt))
+    assert len(res.T) == len(T)
+    c = gripper.contacts(res.T, res.width)
+    r = np.linalg.norm(c[..., :2], axis=-1)
+    np.testing.assert_allclose(r, 0.02, atol=1e-3)  # both fingers on the target surface
+    np.testing.assert_allclose(c[..., 2], 0.01, atol=1e-3)  # moved up with the primitives
+    np.testing.assert_allclose(res.width, 0.04, atol=1e-3)
+
+
+def test_missing_primitive_and_off_surface_are_dropped():
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=64)
+    T, w = side_grasps(0.03, n=4)
+    centres = ring_centres(0.03)
+    res = transfer_grasps(T, w, centres, np.full_like(centres, np.nan), closest_fn(cyl))
+    assert len(res.T) == 0 and res.dropped["missing_primitive"] == 4
+    far = centres + [0.2, 0, 0]
+    res = transfer_grasps(T, w, centres, far, closest_fn(cyl))
+    assert len(res.T) == 0 and res.dropped["off_surface"] == 4
+
+
+def test_select_per_primitive_caps_and_is_seeded():
+    rng = np.random.default_rng(0)
+    centres = np.array([[0, 0, 0], [1, 0, 0], [np.nan] * 3])
+    pts = np.concatenate([rng.normal(0, 0.01, (20, 3)), rng.normal(0, 0.01, (3, 3)) + [1, 0, 0]])
+    assert (nearest_primitive(pts, centres) == np.r_[np.zeros(20), np.ones(3)]).all()
+    a = select_per_primitive(pts, centres, 5, np.random.default_rng(1))
+    b = select_per_primitive(pts, centres, 5, np.random.default_rng(1))
+    assert (a == b).all() and len(a) == 8 and (a >= 20).sum() == 3
