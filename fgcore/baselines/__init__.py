@@ -1,0 +1,1 @@
+"""Baselines evaluated beside FuncGrasp on the same objects (docs/evaluation.md)."""
