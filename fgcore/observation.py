@@ -1,0 +1,230 @@
+"""A user's single RGB-D observation: depth, intrinsics, mask, table plane and segmentation.
+
+Depth is a 16-bit PNG in millimetres or a float32/float64 ``.npy`` in metres (0 or NaN = no
+return); intrinsics are JSON ``{fx, fy, cx, cy, width, height}``; an optional mask is a PNG
+(non-zero = object). Without a mask the object is segmented from the table as the paper does with
+PCL: RANSAC plane fit (open3d ``segment_plane``), points above the plane, Euclidean clustering
+(open3d DBSCAN), the cluster nearest the image centre. Without ``T_world_cam`` the world frame is
+the table: z along the plane normal towards the camera, origin on the plane below the object.
+Camera frame: OpenCV (x right, y down, z forward).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fgcore.errors import FuncGraspError
+from fgcore.transforms import make_transform
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics of the depth image (pixels)."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3, 3) float64 camera matrix."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+
+def load_intrinsics(path: str | Path) -> Intrinsics:
+    """Read intrinsics JSON; a missing file, key or a non-positive value names file and key."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FuncGraspError(f"{path}: intrinsics file not found") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise FuncGraspError(f"{path}: not valid JSON") from None
+    if not isinstance(data, dict):
+        raise FuncGraspError(f"{path}: expected a JSON object with fx, fy, cx, cy, width, height")
+    values = {}
+    for key in ("fx", "fy", "cx", "cy", "width", "height"):
+        if key not in data:
+            raise FuncGraspError(f"{path}: missing key {key!r}")
+        v = data[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
+            raise FuncGraspError(f"{path}: key {key!r} must be a positive number, got {v!r}")
+        values[key] = v
+    for key in ("width", "height"):
+        if float(values[key]) != int(values[key]):
+            raise FuncGraspError(f"{path}: key {key!r} must be an integer, got {values[key]!r}")
+    return Intrinsics(float(values["fx"]), float(values["fy"]), float(values["cx"]), float(values["cy"]), int(values["width"]), int(values["height"]))
+
+
+def load_depth(path: str | Path) -> np.ndarray:
+    """Read a depth image -> (H, W) float32 metres with 0 for no return.
+
+    ``.png``: 16-bit, millimetres. ``.npy``: float, metres. All-zero/NaN depth is an error.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FuncGraspError(f"{path}: depth file not found")
+    suffix = path.suffix.lower()
+    if suffix == ".npy":
+        try:
+            depth = np.load(path, allow_pickle=False)
+        except Exception:
+            raise FuncGraspError(f"{path}: not a readable .npy array") from None
+        if depth.ndim != 2 or not np.issubdtype(depth.dtype, np.floating):
+            raise FuncGraspError(f"{path}: expected a 2-D float array in metres, got {depth.dtype} {depth.shape}")
+        depth = depth.astype(np.float32)
+    elif suffix == ".png":
+        from PIL import Image
+
+        try:
+            with Image.open(path) as im:
+                arr = np.array(im)
+        except Exception:
+            raise FuncGraspError(f"{path}: not a readable PNG") from None
+        if arr.ndim != 2 or arr.dtype != np.uint16:
+            raise FuncGraspError(f"{path}: expected a 16-bit single-channel PNG in millimetres, got {arr.dtype} {arr.shape}")
+        depth = arr.astype(np.float32) / 1000.0
+    else:
+        raise FuncGraspError(f"{path}: unsupported depth format {suffix!r} (use .png in mm or .npy in m)")
+    depth = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
+    if not (depth > 0).any():
+        raise FuncGraspError(f"{path}: depth has no valid pixel (all zero or NaN)")
+    return depth
+
+
+def load_mask(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
+    """Read a mask PNG (non-zero = object) -> (H, W) bool; its size must equal ``shape``."""
+    from PIL import Image
+
+    path = Path(path)
+    try:
+        with Image.open(path) as im:
+            arr = np.array(im)
+    except FileNotFoundError:
+        raise FuncGraspError(f"{path}: mask file not found") from None
+    except Exception:
+        raise FuncGraspError(f"{path}: not a readable PNG") from None
+    if arr.ndim == 3:
+        arr = arr[..., 0]
+    if arr.shape != tuple(shape):
+        raise FuncGraspError(f"{path}: mask is {arr.shape[1]}x{arr.shape[0]} but depth is {shape[1]}x{shape[0]}")
+    return arr > 0
+
+
+def check_intrinsics(depth: np.ndarray, intr: Intrinsics, name: str = "intrinsics") -> None:
+    """The image size in the intrinsics must match the depth image."""
+    h, w = depth.shape
+    if (intr.width, intr.height) != (w, h):
+        raise FuncGraspError(f"{name}: width x height {intr.width}x{intr.height} does not match the depth image {w}x{h}")
+    if not (0 <= intr.cx <= w and 0 <= intr.cy <= h):
+        raise FuncGraspError(f"{name}: principal point ({intr.cx}, {intr.cy}) lies outside the {w}x{h} image")
+
+
+def back_project(depth: np.ndarray, K: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(H, W) depth (m) -> ((N, 3) float64 camera-frame points, (N, 2) int pixel rows/cols)."""
+    valid = depth > 0
+    if mask is not None:
+        valid &= mask
+    v, u = np.nonzero(valid)
+    z = depth[v, u].astype(np.float64)
+    x = (u + 0.0 - K[0, 2]) * z / K[0, 0]
+    y = (v + 0.0 - K[1, 2]) * z / K[1, 1]
+    return np.stack([x, y, z], axis=1), np.stack([v, u], axis=1)
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """Table-top segmentation settings."""
+
+    plane_distance: float = 0.008
+    """RANSAC inlier distance (m) of the table plane."""
+    min_height: float = 0.006
+    """Object points lie at least this far (m) above the plane."""
+    max_height: float = 0.45
+    """... and at most this far."""
+    cluster_eps: float = 0.015
+    """DBSCAN neighbourhood (m) for Euclidean clustering."""
+    min_cluster_points: int = 30
+    """Smallest cluster kept."""
+    min_mask_pixels: int = 150
+    """A mask (given or found) with fewer pixels is an error."""
+    voxel: float = 0.004
+    """Voxel size (m) for the plane fit and clustering."""
+
+
+def fit_table_plane(points: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tuple[np.ndarray, float]:
+    """RANSAC plane through (N, 3) camera-frame points -> (unit normal towards the camera, offset d).
+
+    Points x on the plane satisfy n . x + d = 0; n . x + d > 0 is the camera's side (above).
+    """
+    import open3d as o3d
+
+    o3d.utility.random.seed(int(seed))
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pcd = pcd.voxel_down_sample(cfg.voxel)
+    if len(pcd.points) < 50:
+        raise FuncGraspError("observation: too few valid depth points to find the table")
+    (a, b, c, d), inliers = pcd.segment_plane(cfg.plane_distance, 3, 500)
+    n = np.array([a, b, c], dtype=np.float64)
+    norm = np.linalg.norm(n)
+    n, d = n / norm, d / norm
+    if d < 0:  # the camera centre (origin) must be on the positive side
+        n, d = -n, -d
+    return n, float(d)
+
+
+def segment_object(depth: np.ndarray, K: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tuple[np.ndarray, np.ndarray, float]:
+    """Find the object on the table -> ((H, W) bool mask, plane normal (3,), plane offset d)."""
+    import open3d as o3d
+
+    pts, pix = back_project(depth, K)
+    n, d = fit_table_plane(pts, cfg, seed)
+    height = pts @ n + d
+    above = (height > cfg.min_height) & (height < cfg.max_height)
+    if above.sum() < cfg.min_cluster_points:
+        raise FuncGraspError("observation: no object found on the table (no points above the plane)")
+    cand, cand_pix = pts[above], pix[above]
+    # cluster a voxel-downsampled copy, then give every candidate point the label of its voxel
+    keys = np.floor(cand / cfg.voxel).astype(np.int64)
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(cand[first]))
+    labels = np.asarray(pcd.cluster_dbscan(cfg.cluster_eps, max(3, cfg.min_cluster_points // 10)))[inverse.reshape(-1)]
+    best, best_score = None, np.inf
+    h, w = depth.shape
+    for lab in np.unique(labels[labels >= 0]):
+        members = labels == lab
+        if members.sum() < cfg.min_cluster_points:
+            continue
+        centre = cand_pix[members].mean(axis=0)
+        score = np.hypot(centre[0] - h / 2, centre[1] - w / 2)
+        if score < best_score:
+            best, best_score = lab, score
+    if best is None:
+        raise FuncGraspError("observation: no object found on the table (no cluster large enough)")
+    mask = np.zeros(depth.shape, dtype=bool)
+    sel = cand_pix[labels == best]
+    mask[sel[:, 0], sel[:, 1]] = True
+    return mask, n, d
+
+
+def table_frame(normal: np.ndarray, d: float, object_points: np.ndarray) -> np.ndarray:
+    """T_world_cam with world z = the table normal (up) and origin on the plane below the object."""
+    z = np.asarray(normal, dtype=np.float64)
+    centroid = object_points.mean(axis=0)
+    origin = centroid - (centroid @ z + d) * z
+    x = np.array([0.0, 0.0, 1.0]) - z[2] * z  # camera forward projected on the table
+    if np.linalg.norm(x) < 1e-6:
+        x = np.array([1.0, 0.0, 0.0]) - z[0] * z
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T_cam_world = make_transform(np.stack([x, y, z], axis=1), origin)
+    from fgcore.transforms import invert
+
+    return invert(T_cam_world)
