@@ -26,6 +26,12 @@ app = typer.Typer(
 )
 
 
+@app.callback()
+def _root() -> None:
+    """FuncGrasp: dense grasps on unseen objects from one annotated example. One command per DVC stage."""
+    # A callback keeps typer in multi-command mode even while only one stage is registered.
+
+
 def _guard(fn):
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):

@@ -1,0 +1,84 @@
+"""The simulator's one documented parameter set (``SimConfig``).
+
+The same values are used for every object (calibration, source labelling, filtering and
+evaluation). They were chosen by the calibration against ACRONYM's FleX labels in docs/sim.md.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fgcore.config import check
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physics and protocol settings of one grasp trial (pybullet, free-floating Franka hand)."""
+
+    protocol: str = "shake"
+    """"shake": ACRONYM-like, gravity off, close then shake; "lift": close, then gravity on
+    along -z of the object frame while the hand lifts and holds."""
+    time_step: float = 1.0 / 240.0
+    """Physics time step (s)."""
+    solver_iterations: int = 50
+    """Bullet constraint-solver iterations per step."""
+    density: float = 400.0
+    """Object density (kg/m^3) used for mass = volume * density."""
+    min_mass: float = 0.05
+    """Lower bound on object mass (kg); ACRONYM's tiny masses are unstable in Bullet."""
+    friction: float = 1.0
+    """Lateral (Coulomb) friction of object and fingers."""
+    spinning_friction: float = 0.1
+    """Torsional friction at the contacts (pybullet ``spinningFriction``)."""
+    finger_force: float = 70.0
+    """Maximum force of each finger motor (N); the Franka hand's continuous force is 70 N."""
+    finger_speed: float = 0.2
+    """Maximum closing speed of each finger (m/s)."""
+    close_steps: int = 60
+    """Maximum steps of the closing phase (stops early once the fingers have settled)."""
+    penetration_tolerance: float = 0.002
+    """A start pose whose hand penetrates the object by more than this (m) is "initial_collision"."""
+    shake_steps: int = 96
+    """Steps of the shaking phase (``protocol: shake``)."""
+    shake_amplitude: float = 0.02
+    """Peak translation of the shake along the approach axis and the gripper y axis (m)."""
+    shake_angle: float = 0.35
+    """Peak rotation of the shake about the gripper y axis (rad)."""
+    shake_cycles: float = 2.0
+    """Oscillation periods during the shake phase."""
+    lift_height: float = 0.1
+    """How far the hand lifts along +z of the object frame (``protocol: lift``) (m)."""
+    lift_steps: int = 96
+    """Steps of the lift-and-hold phase (``protocol: lift``)."""
+    gravity: float = 9.81
+    """Gravity magnitude during the lift phase (m/s^2)."""
+    contact_distance: float = 0.003
+    """A finger counts as touching the object when their distance is below this (m)."""
+    min_closed_width: float = 0.002
+    """Finger opening below which the gripper counts as fully closed (nothing held) (m)."""
+    max_object_speed: float = 5.0
+    """Object speed above which the simulation counts as "unstable" (m/s)."""
+    pre_open_margin: float = 0.01
+    """With given widths, the fingers start this much wider than the width (m), capped at 0.08."""
+    decomposition_threshold: float = 0.05
+    """CoACD concavity threshold of the object's convex decomposition."""
+    max_convex_hulls: int = 32
+    """Upper bound on convex parts per object (CoACD ``max_convex_hull``)."""
+
+    def validate(self) -> None:
+        check(self.protocol in ("shake", "lift"), "protocol", "must be 'shake' or 'lift'")
+        check(0.0 < self.time_step <= 0.02, "time_step", "must be in (0, 0.02] s")
+        check(self.solver_iterations >= 1, "solver_iterations", "must be >= 1")
+        check(self.density > 0, "density", "must be > 0")
+        check(self.min_mass > 0, "min_mass", "must be > 0")
+        check(self.friction >= 0, "friction", "must be >= 0")
+        check(self.spinning_friction >= 0, "spinning_friction", "must be >= 0")
+        check(self.finger_force > 0, "finger_force", "must be > 0")
+        check(self.finger_speed > 0, "finger_speed", "must be > 0")
+        check(self.close_steps >= 1, "close_steps", "must be >= 1")
+        check(self.shake_steps >= 0, "shake_steps", "must be >= 0")
+        check(self.lift_steps >= 0, "lift_steps", "must be >= 0")
+        check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
+        check(self.contact_distance >= 0, "contact_distance", "must be >= 0")
+        check(0 < self.decomposition_threshold < 1, "decomposition_threshold", "must be in (0, 1)")
+        check(self.max_convex_hulls >= 1, "max_convex_hulls", "must be >= 1")

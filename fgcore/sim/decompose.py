@@ -1,0 +1,117 @@
+"""Convex decompositions of object meshes for pybullet, cached on disk by mesh hash.
+
+Moving bodies in Bullet collide as convex shapes, so a mug or bowl must be a set of convex parts
+(CoACD, Wei et al. 2022), never one hull (that would fill the cavity). A mesh that already is
+convex (its volume within 0.5 % of its hull's) is used as its own hull. The parts are written as
+one OBJ with one ``o`` group per part, which pybullet loads as a compound of convex hulls.
+Cache: ``<cache_dir>/decomp/<sha256 of vertices, faces and settings>.obj``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from fgcore.errors import FuncGraspError
+from fgcore.sim.hand import cache_dir
+
+log = logging.getLogger(__name__)
+
+
+def mesh_hash(vertices: np.ndarray, faces: np.ndarray, *settings: object) -> str:
+    """sha256 hex of float64 vertices (N, 3), int64 faces (M, 3) and the settings."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(faces, dtype=np.int64).tobytes())
+    h.update(repr(settings).encode())
+    return h.hexdigest()
+
+
+COACD_SETTINGS = dict(mcts_iterations=60, mcts_nodes=10, resolution=1000)
+"""CoACD search settings (lighter than its defaults: ~1 min for a 2k-face mug instead of ~2)."""
+
+
+def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, **coacd_settings) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Convex parts [(vertices (V, 3), faces (F, 3)), ...] of a trimesh mesh (object frame, m).
+
+    An open mesh is first repaired (``trimesh.repair.fill_holes`` on a copy); if it stays open,
+    CoACD's manifold pre-processing closes it (slower). ``coacd_settings`` override
+    ``COACD_SETTINGS``. Raises a one-line ``FuncGraspError`` on an empty or degenerate mesh.
+    """
+    import trimesh
+
+    if mesh is None or len(mesh.faces) == 0 or len(mesh.vertices) < 4:
+        raise FuncGraspError("object mesh: empty or fewer than 4 vertices, cannot decompose")
+    if not np.isfinite(mesh.vertices).all():
+        raise FuncGraspError("object mesh: non-finite vertices")
+    if not mesh.is_watertight:
+        import trimesh
+
+        mesh = mesh.copy()
+        trimesh.repair.fill_holes(mesh)
+        log.info("object mesh is open; after filling holes watertight=%s", mesh.is_watertight)
+    try:
+        hull = mesh.convex_hull
+    except Exception:
+        raise FuncGraspError("object mesh: degenerate (flat or collinear), cannot build a convex hull") from None
+    if mesh.is_watertight and hull.volume > 0 and abs(mesh.volume) >= 0.995 * hull.volume:
+        return [(np.asarray(hull.vertices), np.asarray(hull.faces))]
+    import coacd
+
+    coacd.set_log_level("error")
+    parts = coacd.run_coacd(
+        coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)),
+        threshold=threshold, max_convex_hull=max_hulls, seed=seed, **{**COACD_SETTINGS, **coacd_settings},
+    )
+    out = []
+    for v, f in parts:
+        part = trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True)
+        if len(part.vertices) >= 4 and part.volume > 1e-12:
+            out.append((np.asarray(part.vertices), np.asarray(part.faces)))
+    if not out:
+        raise FuncGraspError("object mesh: convex decomposition produced no parts")
+    return out
+
+
+def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> None:
+    """Write convex parts as one OBJ, one ``o part_k`` group each (atomic)."""
+    from fgcore.artifacts import atomic_path
+
+    lines, offset = [], 1
+    for k, (v, f) in enumerate(parts):
+        lines.append(f"o part_{k}")
+        lines.extend(f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in v)
+        lines.extend(f"f {a + offset} {b + offset} {c + offset}" for a, b, c in f)
+        offset += len(v)
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+
+
+def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0) -> Path:
+    """Path of the cached decomposition OBJ of ``mesh`` (computing it on a miss)."""
+    key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed)
+    path = cache_dir() / "decomp" / f"{key}.obj"
+    if not path.is_file():
+        log.info("convex decomposition of a %d-face mesh (cached at %s)", len(mesh.faces), path)
+        write_parts_obj(convex_parts(mesh, threshold, max_hulls, seed), path)
+    return path
+
+
+def load_parts(path: str | Path) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Read the convex parts [(vertices (V, 3), faces (F, 3)), ...] of a decomposition OBJ."""
+    parts, verts, faces, offset = [], [], [], 1
+    for line in Path(path).read_text().splitlines():
+        if line.startswith("o ") and verts:
+            parts.append((np.array(verts), np.array(faces) - offset))
+            offset += len(verts)
+            verts, faces = [], []
+        elif line.startswith("v "):
+            verts.append([float(x) for x in line.split()[1:4]])
+        elif line.startswith("f "):
+            faces.append([int(x.split("/")[0]) for x in line.split()[1:4]])
+    if verts:
+        parts.append((np.array(verts), np.array(faces) - offset))
+    return parts

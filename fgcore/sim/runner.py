@@ -1,0 +1,193 @@
+"""Batched grasp trials behind a small runner interface.
+
+``run_trials(mesh, T_obj_gripper, widths, config, runner)`` is the public entry point. It checks
+the poses (NaN or non-orthonormal rotations -> ``invalid_pose``, counted, never simulated),
+decomposes the mesh once (cached), and hands contiguous chunks of trials to a ``TrialRunner``.
+``LocalRunner`` runs the chunks in a ``multiprocessing`` pool, one pybullet world per worker
+process (built once, reused for all its trials), and returns results in input order, so the
+verdicts do not depend on the number of processes. A cluster runner (e.g. Ray) only has to
+implement ``TrialRunner.run`` with the same ``TrialBatch`` -> results contract.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from fgcore.errors import FuncGraspError
+from fgcore.sim.config import SimConfig
+from fgcore.sim.world import GraspSimulator, ObjectSpec, TrialResult
+from fgcore.transforms import is_rigid
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TrialBatch:
+    """A picklable chunk of trials on one object.
+
+    obj : the object body. config : the simulator settings. gravity_dir : (3,) unit, object frame.
+    poses : (K, 4, 4) float64 valid ``T_obj_gripper``. widths : (K,) start openings (nan = open).
+    """
+
+    obj: ObjectSpec
+    config: SimConfig
+    gravity_dir: tuple[float, float, float]
+    poses: np.ndarray
+    widths: np.ndarray
+
+
+class TrialRunner(Protocol):
+    """Runs batches of trials somewhere (local processes, a cluster) and keeps their order."""
+
+    def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
+        """Results of every batch, batch order and trial order preserved."""
+        ...
+
+
+_WORKER: dict = {}
+
+
+def _simulator(obj: ObjectSpec, config: SimConfig, gravity_dir) -> GraspSimulator:
+    key = (obj, config, tuple(gravity_dir))
+    sim = _WORKER.get("sim")
+    if sim is None or _WORKER.get("key") != key:
+        if sim is not None:
+            sim.close()
+        sim = GraspSimulator(obj, config, gravity_dir)
+        _WORKER.update(sim=sim, key=key)
+    return sim
+
+
+def run_batch(batch: TrialBatch) -> list[TrialResult]:
+    """Run one batch in this process (reusing the process's world when the object matches)."""
+    sim = _simulator(batch.obj, batch.config, batch.gravity_dir)
+    return [sim.trial(T, float(w)) for T, w in zip(batch.poses, batch.widths)]
+
+
+def _init_worker() -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+class SerialRunner:
+    """Runs every batch in the calling process (tests, debugging)."""
+
+    def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
+        from tqdm import tqdm
+
+        return [run_batch(b) for b in tqdm(batches, desc="grasp trials", unit="batch", disable=not progress)]
+
+
+class LocalRunner:
+    """Runs batches across ``processes`` local worker processes (fork), results in order."""
+
+    def __init__(self, processes: int = 2) -> None:
+        if processes < 1:
+            raise FuncGraspError(f"LocalRunner.processes: must be >= 1, got {processes}")
+        self.processes = processes
+
+    def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
+        from tqdm import tqdm
+
+        if self.processes == 1 or len(batches) <= 1:
+            return SerialRunner().run(batches, progress)
+        ctx = mp.get_context("fork")
+        with ctx.Pool(min(self.processes, len(batches)), initializer=_init_worker) as pool:
+            it = pool.imap(run_batch, batches, chunksize=1)
+            return list(tqdm(it, total=len(batches), desc="grasp trials", unit="batch", disable=not progress))
+
+
+def object_spec(mesh, config: SimConfig) -> ObjectSpec:
+    """Decompose ``mesh`` (cached) and compute its mass properties for the simulator."""
+    from scipy.spatial.transform import Rotation
+
+    from fgcore.sim.decompose import decomposition, load_parts
+    import trimesh
+
+    path = decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls)
+    if mesh.is_watertight and mesh.volume > 1e-9:
+        solid = mesh
+    else:  # open mesh: mass properties of the convex parts
+        solid = trimesh.util.concatenate([trimesh.Trimesh(v, f).convex_hull for v, f in load_parts(path)])
+    volume = float(abs(solid.volume))
+    mass = max(config.min_mass, volume * config.density)
+    com = np.asarray(solid.center_mass, dtype=np.float64)
+    inertia = np.asarray(solid.moment_inertia, dtype=np.float64) * (mass / max(volume, 1e-12))
+    evals, evecs = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    if np.linalg.det(evecs) < 0:
+        evecs[:, 0] *= -1
+    evals = np.maximum(evals, 1e-8)
+    return ObjectSpec(str(path), float(mass), tuple(com.tolist()), tuple(evals.tolist()), tuple(Rotation.from_matrix(evecs).as_quat().tolist()))
+
+
+def run_trials(
+    mesh,
+    T_obj_gripper: np.ndarray,
+    widths: np.ndarray | None = None,
+    config: SimConfig | None = None,
+    runner: TrialRunner | None = None,
+    *,
+    gravity_dir: Sequence[float] = (0.0, 0.0, -1.0),
+    batch_size: int = 25,
+    progress: bool = True,
+) -> list[TrialResult]:
+    """Simulate grasps on ``mesh`` and return one ``TrialResult`` per pose, in input order.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh in its own (object) frame, metres.
+    T_obj_gripper : (N, 4, 4) gripper poses in the object frame (ACRONYM panda convention).
+    widths : (N,) start openings (m), or None for a fully open start (0.08 m).
+    config : simulator settings (default ``SimConfig()``).
+    runner : where to run (default ``LocalRunner(processes=2)``).
+    gravity_dir : (3,) gravity direction for the lift protocol, object frame (default -z).
+
+    Poses with NaN or a non-orthonormal rotation get ``TrialResult(False, "invalid_pose")``.
+    """
+    config = config or SimConfig()
+    runner = runner or LocalRunner(processes=2)
+    T = np.asarray(T_obj_gripper, dtype=np.float64)
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise FuncGraspError(f"T_obj_gripper: expected (N, 4, 4), got {T.shape}")
+    n = len(T)
+    w = np.full(n, np.nan) if widths is None else np.asarray(widths, dtype=np.float64).reshape(-1)
+    if len(w) != n:
+        raise FuncGraspError(f"widths: expected {n} values, got {len(w)}")
+    valid = is_rigid(T)
+    if (~valid).any():
+        log.warning("%d of %d poses rejected (NaN or non-orthonormal rotation)", int((~valid).sum()), n)
+    results: list[TrialResult] = [TrialResult(False, "invalid_pose")] * n
+    idx = np.flatnonzero(valid)
+    if len(idx) == 0:
+        return results
+    g = np.asarray(gravity_dir, dtype=np.float64)
+    if g.shape != (3,) or not np.isfinite(g).all() or np.linalg.norm(g) < 1e-9:
+        raise FuncGraspError(f"gravity_dir: expected a non-zero 3-vector, got {gravity_dir!r}")
+    spec = object_spec(mesh, config)
+    g = tuple((g / np.linalg.norm(g)).tolist())
+    chunks = [idx[i : i + batch_size] for i in range(0, len(idx), batch_size)]
+    batches = [TrialBatch(spec, config, g, T[c], w[c]) for c in chunks]
+    for c, out in zip(chunks, runner.run(batches, progress=progress)):
+        for i, r in zip(c, out):
+            results[i] = r
+    return results
+
+
+def summarize(results: Sequence[TrialResult]) -> dict:
+    """Counts per reason, n, success rate and the number of rejected (invalid) poses."""
+    from collections import Counter
+
+    counts = Counter(r.reason for r in results)
+    n = len(results)
+    return {
+        "n_grasps": n,
+        "n_success": int(sum(r.success for r in results)),
+        "success_rate": float(np.mean([r.success for r in results])) if n else float("nan"),
+        "n_invalid_pose": int(counts.get("invalid_pose", 0)),
+        "reasons": dict(sorted(counts.items())),
+    }

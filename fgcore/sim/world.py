@@ -1,0 +1,240 @@
+"""One pybullet world with a free-floating Franka hand and one object: runs grasp trials.
+
+The world frame *is* the object frame: the object body sits at the identity, so a trial's
+``T_obj_gripper`` is the hand's world pose. The hand is a free body held by a fixed constraint
+that the protocol moves (shake or lift); the two fingers are velocity-controlled at
+``finger_speed`` with ``finger_force`` each and coupled by a gear constraint (q_left = q_right),
+so they close symmetrically. Every trial starts from the same saved world state
+(``saveState`` / ``restoreState``), so a trial's verdict does not depend on which trials ran
+before it in the same process: results are identical however trials are batched.
+
+Protocol (``SimConfig.protocol``):
+1. reject a start pose whose hand penetrates the object (``getClosestPoints``):
+   ``initial_collision``;
+2. close with gravity off; neither finger touching: ``no_contact``; one finger or fully closed:
+   ``slipped_closing``;
+3. "shake": translate +-``shake_amplitude`` along the approach and y axes and rotate
+   +-``shake_angle`` about y; "lift": gravity on along ``gravity_dir`` while the hand lifts
+   ``lift_height`` against it and holds; both fingers no longer touching: ``dropped_shaking``
+   (``dropped_lifting`` for lift);
+4. an object faster than ``max_object_speed``, non-finite, or 0.5 m away, or fingers thrown past
+   their joint limits: ``unstable``.
+The contact test (both fingers within ``contact_distance`` of the object) replaces a
+displacement threshold, because held objects creep in Bullet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from fgcore.sim.config import SimConfig
+from fgcore.sim.hand import LEFT_FINGER, MAX_HALF_OPENING, RIGHT_FINGER, hand_urdf
+
+REASONS = (
+    "success",
+    "invalid_pose",
+    "initial_collision",
+    "no_contact",
+    "slipped_closing",
+    "dropped_shaking",
+    "dropped_lifting",
+    "unstable",
+)
+"""Every verdict a trial can return (``TrialResult.reason``)."""
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """The verdict of one grasp trial.
+
+    success : the object is still held by both fingers at the end.
+    reason : one of ``REASONS`` ("success" when ``success``).
+    width : finger opening (m) after closing (nan if the trial stopped before closing).
+    """
+
+    success: bool
+    reason: str
+    width: float = float("nan")
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """What a worker needs to build the object body (picklable).
+
+    decomposition : path of the convex-parts OBJ (``fgcore.sim.decompose``).
+    mass : kg. com : (3,) centre of mass, object frame (m).
+    inertia : (3,) principal moments (kg m^2). inertia_quat : (4,) xyzw of the principal axes.
+    """
+
+    decomposition: str
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float]
+    inertia_quat: tuple[float, float, float, float]
+
+
+def _quat(R: np.ndarray) -> list[float]:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_matrix(R).as_quat().tolist()
+
+
+class GraspSimulator:
+    """A headless pybullet world with one object and the hand; ``trial`` runs one grasp."""
+
+    def __init__(self, obj: ObjectSpec, config: SimConfig, gravity_dir=(0.0, 0.0, -1.0)) -> None:
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        self.cfg = config
+        self.gravity_dir = np.asarray(gravity_dir, dtype=np.float64) / np.linalg.norm(gravity_dir)
+        p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        self.p, self.pb = p, pybullet
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=config.time_step,
+            numSolverIterations=config.solver_iterations,
+            deterministicOverlappingPairs=1,
+        )
+        p.setGravity(0, 0, 0)
+        col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=obj.decomposition)
+        self.obj = p.createMultiBody(
+            baseMass=obj.mass,
+            baseCollisionShapeIndex=col,
+            baseInertialFramePosition=list(obj.com),
+            baseInertialFrameOrientation=list(obj.inertia_quat),
+        )
+        p.changeDynamics(
+            self.obj, -1, lateralFriction=config.friction, spinningFriction=config.spinning_friction,
+            localInertiaDiagonal=list(obj.inertia), linearDamping=0.0, angularDamping=0.0,
+        )
+        self.hand = p.loadURDF(
+            str(hand_urdf(config.friction, config.spinning_friction)),
+            useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        )
+        for link in (-1, LEFT_FINGER, RIGHT_FINGER):
+            p.changeDynamics(self.hand, link, lateralFriction=config.friction,
+                             spinningFriction=config.spinning_friction, linearDamping=0.0, angularDamping=0.0)
+        # park the hand far away so the saved state has no contacts
+        p.resetBasePositionAndOrientation(self.hand, [0, 0, 10.0], [0, 0, 0, 1])
+        self.hold = p.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 10.0])
+        p.changeConstraint(self.hold, maxForce=2000.0)
+        gear = p.createConstraint(self.hand, LEFT_FINGER, self.hand, RIGHT_FINGER, pybullet.JOINT_GEAR,
+                                  [1, 0, 0], [0, 0, 0], [0, 0, 0])
+        p.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=200.0)
+        for j in (LEFT_FINGER, RIGHT_FINGER):
+            p.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
+        self.state = p.saveState()
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _set_hand(self, T: np.ndarray, reset: bool = False) -> None:
+        pos, quat = T[:3, 3].tolist(), _quat(T[:3, :3])
+        if reset:
+            self.p.resetBasePositionAndOrientation(self.hand, pos, quat)
+        self.p.changeConstraint(self.hold, pos, quat, maxForce=2000.0)
+
+    def _opening(self) -> float:
+        s = self.p.getJointStates(self.hand, [LEFT_FINGER, RIGHT_FINGER])
+        return float(s[0][0] + s[1][0])
+
+    def _touching(self, link: int) -> bool:
+        return len(self.p.getClosestPoints(self.hand, self.obj, self.cfg.contact_distance, linkIndexA=link)) > 0
+
+    def _unstable(self) -> bool:
+        pos, _ = self.p.getBasePositionAndOrientation(self.obj)
+        lin, _ = self.p.getBaseVelocity(self.obj)
+        pos, lin = np.asarray(pos), np.asarray(lin)
+        opening = self._opening()
+        if not np.isfinite(opening) or not -0.005 <= opening <= 2 * MAX_HALF_OPENING + 0.005:
+            return True  # the fingers were thrown past their limits: the solver blew up
+        return (not np.isfinite(pos).all()) or (not np.isfinite(lin).all()) or np.linalg.norm(lin) > self.cfg.max_object_speed or np.linalg.norm(pos) > 0.5
+
+    def _step(self, n: int) -> None:
+        for _ in range(n):
+            self.p.stepSimulation()
+
+    # -- the trial -------------------------------------------------------------------------
+    def penetration(self, T_obj_gripper: np.ndarray, half_opening: float = MAX_HALF_OPENING) -> float:
+        """Deepest penetration (m, >= 0) of the hand at the given pose and half opening."""
+        self.p.restoreState(self.state)
+        self._set_hand(np.asarray(T_obj_gripper, dtype=np.float64), reset=True)
+        for j in (LEFT_FINGER, RIGHT_FINGER):
+            self.p.resetJointState(self.hand, j, half_opening)
+        pts = self.p.getClosestPoints(self.hand, self.obj, 0.0)
+        return max([0.0] + [-c[8] for c in pts])
+
+    def trial(self, T_obj_gripper: np.ndarray, width: float | None = None) -> TrialResult:
+        """Run one grasp trial from ``T_obj_gripper`` (4, 4), starting at opening ``width`` (or open)."""
+        cfg, p = self.cfg, self.p
+        T0 = np.asarray(T_obj_gripper, dtype=np.float64)
+        q0 = MAX_HALF_OPENING if width is None or not np.isfinite(width) else min(MAX_HALF_OPENING, 0.5 * float(width) + 0.5 * cfg.pre_open_margin)
+        if self.penetration(T0, q0) > cfg.penetration_tolerance:
+            return TrialResult(False, "initial_collision")
+        p.setGravity(0, 0, 0)
+        for j in (LEFT_FINGER, RIGHT_FINGER):
+            p.setJointMotorControl2(self.hand, j, self.pb.VELOCITY_CONTROL, targetVelocity=-cfg.finger_speed, force=cfg.finger_force)
+        done = 0
+        while done < cfg.close_steps:
+            self._step(6)
+            done += 6
+            s = p.getJointStates(self.hand, [LEFT_FINGER, RIGHT_FINGER])
+            if done >= 12 and abs(s[0][1]) < 2e-3 and abs(s[1][1]) < 2e-3:
+                break
+            if self._unstable():
+                return TrialResult(False, "unstable")
+        if self._unstable():
+            return TrialResult(False, "unstable")
+        width_closed = self._opening()
+        left, right = self._touching(LEFT_FINGER), self._touching(RIGHT_FINGER)
+        if not left and not right:
+            return TrialResult(False, "no_contact", width_closed)
+        if not (left and right) or width_closed < cfg.min_closed_width:
+            return TrialResult(False, "slipped_closing", width_closed)
+        fail = self._shake(T0) if cfg.protocol == "shake" else self._lift(T0)
+        if fail is not None:
+            return TrialResult(False, fail, width_closed)
+        if self._touching(LEFT_FINGER) and self._touching(RIGHT_FINGER) and self._opening() >= cfg.min_closed_width:
+            return TrialResult(True, "success", width_closed)
+        return TrialResult(False, "dropped_shaking" if cfg.protocol == "shake" else "dropped_lifting", width_closed)
+
+    def _shake(self, T0: np.ndarray) -> str | None:
+        from fgcore.transforms import make_transform
+        from scipy.spatial.transform import Rotation
+
+        cfg = self.cfg
+        n = cfg.shake_steps
+        for k in range(n):
+            phase = 2.0 * np.pi * cfg.shake_cycles * (k + 1) / n
+            s = np.sin(phase)
+            off = make_transform(
+                Rotation.from_rotvec([0.0, cfg.shake_angle * np.sin(2 * phase), 0.0]).as_matrix(),
+                [0.0, cfg.shake_amplitude * np.sin(2 * phase), cfg.shake_amplitude * s],
+            )
+            self._set_hand(T0 @ off)
+            self.p.stepSimulation()
+            if k % 8 == 7 and self._unstable():
+                return "unstable"
+        return None
+
+    def _lift(self, T0: np.ndarray) -> str | None:
+        cfg = self.cfg
+        g = cfg.gravity * self.gravity_dir
+        self.p.setGravity(*g.tolist())
+        n = cfg.lift_steps
+        for k in range(n):
+            frac = min(1.0, 2.0 * (k + 1) / max(n, 1))
+            T = T0.copy()
+            T[:3, 3] -= frac * cfg.lift_height * self.gravity_dir
+            self._set_hand(T)
+            self.p.stepSimulation()
+            if k % 8 == 7 and self._unstable():
+                return "unstable"
+        return None
+
+    def close(self) -> None:
+        """Disconnect the pybullet client."""
+        try:
+            self.p.disconnect()
+        except Exception:
+            pass

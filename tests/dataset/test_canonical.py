@@ -1,0 +1,69 @@
+"""Canonicalisation: up/front axes, bbox centring, round trips, handle detection, bad axes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from fgcore.dataset.canonical import axis_vector, canonicalize, detect_handle_axis, rotation_to_canonical
+from fgcore.errors import FuncGraspError
+from fgcore.transforms import apply, invert, is_rigid
+
+
+def _tall_box() -> trimesh.Trimesh:
+    """A box 1 x 2 x 3 (x, y, z) away from the origin."""
+    m = trimesh.creation.box(extents=(0.01, 0.02, 0.03))
+    m.apply_translation((0.1, -0.2, 0.3))
+    return m
+
+
+@pytest.mark.parametrize("up", ["x", "y", "z", "-x", "-y", "-z", "+y"])
+def test_up_axis_becomes_z_and_round_trip(up):
+    src = _tall_box()
+    canon, T = canonicalize(src, up)
+    assert is_rigid(T)
+    assert np.allclose(canon.vertices, apply(T, src.vertices))  # T maps the source mesh onto it
+    assert np.allclose(apply(invert(T), canon.vertices), src.vertices)
+    assert np.allclose(canon.bounds.sum(axis=0), 0.0, atol=1e-12)  # bbox centre at the origin
+    i = "xyz".index(up.lstrip("+-"))
+    assert canon.extents[2] == pytest.approx(src.extents[i])  # the up extent is now the height
+    assert np.allclose(T[:3, :3] @ axis_vector(up), [0, 0, 1])
+
+
+def test_front_axis_becomes_x():
+    R = rotation_to_canonical("y", "-z")
+    assert np.allclose(R @ [0, 1, 0], [0, 0, 1]) and np.allclose(R @ [0, 0, -1], [1, 0, 0])
+    assert np.linalg.det(R) == pytest.approx(1.0)
+    assert np.allclose(rotation_to_canonical("z"), np.eye(3))
+
+
+@pytest.mark.parametrize("bad", ["w", "xy", "", "up"])
+def test_unknown_axis_names_it(bad):
+    with pytest.raises(FuncGraspError, match="up_axis"):
+        canonicalize(_tall_box(), bad)
+
+
+def test_front_parallel_to_up_is_an_error():
+    with pytest.raises(FuncGraspError, match="front_axis"):
+        rotation_to_canonical("y", "-y")
+
+
+@pytest.mark.parametrize("angle,up,expect", [(0, "z", "x"), (90, "z", "y"), (180, "z", "-x"), (270, "z", "-y")])
+def test_detect_handle_axis_on_rotated_mug(generated, angle, up, expect):
+    mug = generated["mug"][0].mesh.copy()
+    mug.apply_transform(trimesh.transformations.rotation_matrix(np.deg2rad(angle), [0, 0, 1]))
+    assert detect_handle_axis(mug, up) == expect
+    canon, _ = canonicalize(mug, up, detect_handle_axis(mug, up))
+    assert np.allclose(canon.extents, generated["mug"][0].mesh.extents, atol=1e-9)
+
+
+def test_detect_handle_axis_y_up(generated):
+    mug = generated["mug"][1].mesh.copy()
+    mug.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))  # z -> -y ... y up
+    mug.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1, 0, 0]))
+    up = "y" if np.argmax(np.abs(mug.extents - generated["mug"][1].mesh.extents[2]) < 1e-9) == 1 else "-y"
+    front = detect_handle_axis(mug, up)
+    canon, _ = canonicalize(mug, up, front)
+    assert np.allclose(canon.extents, generated["mug"][1].mesh.extents, atol=1e-9)
+    assert canon.vertices[:, 0].max() == pytest.approx(generated["mug"][1].mesh.vertices[:, 0].max(), abs=1e-9)

@@ -1,0 +1,121 @@
+"""Grasp simulator: known verdicts on tiny procedural meshes, invariances, determinism, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from fgcore.errors import FuncGraspError
+from fgcore.gripper import ROLL_180, grasp_pose
+from fgcore.sim import LocalRunner, SerialRunner, SimConfig, run_trials, summarize
+from fgcore.sim.decompose import convex_parts
+
+CFG = SimConfig()
+
+
+def top_grasp(half_height: float, x: float = 0.0, width: float = 0.04, depth: float = 0.025) -> np.ndarray:
+    """(1, 4, 4) top-down grasp, fingers along x, contact centre ``depth`` below the top face."""
+    p = np.array([[x - width / 2, 0.0, half_height - depth]])
+    return grasp_pose(p, np.array([[0, 0, -1.0]]), np.array([[1.0, 0, 0]]), np.array([width]))
+
+
+@pytest.fixture(scope="module")
+def box():
+    return trimesh.creation.box([0.04, 0.06, 0.10])
+
+
+@pytest.fixture(scope="module")
+def cylinder():
+    return trimesh.creation.cylinder(radius=0.025, height=0.10, sections=32)
+
+
+def run(mesh, T, widths=None, config=CFG):
+    return run_trials(mesh, T, widths, config, SerialRunner(), progress=False)
+
+
+def test_centred_grasp_on_box_and_cylinder_succeeds(box, cylinder):
+    assert run(box, top_grasp(0.05))[0].reason == "success"
+    side = grasp_pose(np.array([[-0.025, 0, 0.0]]), np.array([[0, 1.0, 0]]), np.array([[1.0, 0, 0]]), np.array([0.05]))
+    res = run(cylinder, np.concatenate([top_grasp(0.05, width=0.05), side]))
+    assert [r.reason for r in res] == ["success", "success"]
+    assert 0.035 < res[0].width < 0.06  # fingers stopped on the 5 cm cylinder
+
+
+def test_lift_protocol_holds_centred_grasp(box):
+    res = run(box, top_grasp(0.05), config=SimConfig(protocol="lift"))
+    assert res[0].reason == "success"
+
+
+def test_grasp_5cm_away_has_no_contact(box):
+    res = run(box, top_grasp(0.05, x=0.05 + 0.04))
+    assert res[0].reason == "no_contact" and not res[0].success
+
+
+def test_intersecting_gripper_is_initial_collision(box):
+    res = run(box, top_grasp(0.05, depth=0.09))  # hand body sunk into the box
+    assert res[0].reason == "initial_collision"
+
+
+def test_roll_180_same_verdict(box, cylinder):
+    T = np.concatenate([top_grasp(0.05), top_grasp(0.05, x=0.09), top_grasp(0.05, depth=0.0)])
+    for mesh in (box, cylinder):
+        a = [r.success for r in run(mesh, T)]
+        b = [r.success for r in run(mesh, T @ ROLL_180)]
+        assert a == b
+
+
+def test_same_trial_twice_same_verdict_any_batching(box):
+    rng = np.random.default_rng(0)
+    T = np.concatenate([top_grasp(0.05, x=x, depth=d) for x, d in zip(rng.uniform(-0.03, 0.03, 6), rng.uniform(0, 0.04, 6))])
+    T = np.concatenate([T, T])
+    serial = run_trials(box, T, None, CFG, SerialRunner(), batch_size=5, progress=False)
+    pooled = run_trials(box, T, None, CFG, LocalRunner(processes=2), batch_size=3, progress=False)
+    key = lambda rs: [(r.success, r.reason) for r in rs]  # noqa: E731
+    assert key(serial) == key(pooled) and key(serial[:6]) == key(serial[6:])
+    np.testing.assert_array_equal([r.width for r in serial], [r.width for r in pooled])
+    assert len({r.reason for r in serial}) >= 2  # the poses exercise more than one outcome
+
+
+def test_nan_and_non_orthonormal_poses_rejected_and_counted(box):
+    T = np.concatenate([top_grasp(0.05)] * 3)
+    T[1, 0, 0] = np.nan
+    T[2, :3, :3] *= 1.1
+    res = run(box, T)
+    assert [r.reason for r in res] == ["success", "invalid_pose", "invalid_pose"]
+    assert summarize(res)["n_invalid_pose"] == 2
+
+
+def test_exploding_object_is_unstable_not_a_crash(box):
+    # an absurd finger force on a featherweight object makes the solver blow up
+    cfg = SimConfig(finger_force=1e6, finger_speed=50.0, min_mass=1e-4, density=1e-3, max_object_speed=0.5)
+    res = run(box, top_grasp(0.05), config=cfg)
+    assert res[0].reason == "unstable" and not res[0].success
+
+
+def test_bad_inputs(box):
+    with pytest.raises(FuncGraspError, match="T_obj_gripper"):
+        run(box, np.eye(4))
+    with pytest.raises(FuncGraspError, match="widths"):
+        run(box, top_grasp(0.05), widths=np.array([0.04, 0.04]))
+    with pytest.raises(FuncGraspError, match="object mesh"):
+        run(trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=int)), top_grasp(0.05))
+    with pytest.raises(FuncGraspError, match="LocalRunner"):
+        LocalRunner(processes=0)
+
+
+def test_concave_object_gets_several_parts_and_open_mesh_decomposes():
+    outer = trimesh.creation.box([0.08, 0.08, 0.08])
+    inner = trimesh.creation.box([0.06, 0.06, 0.08])
+    inner.apply_translation([0, 0, 0.02])
+    cup = outer.difference(inner)
+    fast = dict(mcts_iterations=10, mcts_nodes=5, resolution=300, preprocess_resolution=20, mcts_max_depth=2)
+    parts = convex_parts(cup, threshold=0.1, max_hulls=8, **fast)
+    assert len(parts) >= 3  # walls and bottom, never one hull filling the cavity
+    hull_volume = sum(trimesh.Trimesh(v, f).convex_hull.volume for v, f in parts)
+    assert cup.volume * 0.95 < hull_volume < 0.8 * cup.convex_hull.volume  # the cavity stays empty
+    open_box = trimesh.creation.box([0.04, 0.04, 0.04])
+    open_box.update_faces(np.arange(len(open_box.faces)) >= 2)  # drop one face (two triangles)
+    assert not open_box.is_watertight
+    parts = convex_parts(open_box, **fast)
+    assert len(parts) == 1 and np.allclose(trimesh.Trimesh(*parts[0]).bounds, open_box.bounds)
