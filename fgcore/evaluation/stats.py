@@ -47,13 +47,14 @@ def binomial_rate(successes: int, n: int) -> Rate:
     return Rate(successes / n if n else float("nan"), lo, hi, int(n))
 
 
-def mean_of_rates(successes: np.ndarray, trials: np.ndarray) -> Rate:
+def mean_of_rates(successes: np.ndarray, trials: np.ndarray, empty_as_zero: bool = False) -> Rate:
     """s_omni: the mean over objects of per-object rates, with a 95% interval.
 
     Parameters
     ----------
-    successes, trials : (M,) per-object counts of successful and scored grasps; objects with no
-        scored grasp are skipped (they are reported separately as grasp counts of 0).
+    successes, trials : (M,) per-object counts of successful and scored grasps.
+    empty_as_zero : objects with no scored grasp count as rate 0 (a method that produced no grasp
+        for an object failed on it); otherwise they are skipped.
 
     The interval combines the spread across objects (normal, standard error of the mean) with
     each object's own Wilson half-width (root-sum-square, divided by M): conservative when the
@@ -61,17 +62,20 @@ def mean_of_rates(successes: np.ndarray, trials: np.ndarray) -> Rate:
     """
     s = np.asarray(successes, dtype=np.float64)
     n = np.asarray(trials, dtype=np.float64)
-    keep = n > 0
-    s, n = s[keep], n[keep]
+    if not empty_as_zero:
+        keep = n > 0
+        s, n = s[keep], n[keep]
     m = len(n)
     if m == 0:
         return Rate(float("nan"), 0.0, 1.0, 0)
-    rates = s / n
+    rates = np.where(n > 0, s / np.maximum(n, 1), 0.0)
     mean = float(rates.mean())
-    if m == 1:
+    if m == 1 and n[0] > 0:
         lo, hi = wilson(int(s[0]), int(n[0]))
         return Rate(mean, lo, hi, 1)
-    half_obj = np.array([0.5 * (w[1] - w[0]) for w in (wilson(int(a), int(b)) for a, b in zip(s, n))])
+    if m == 1:
+        return Rate(mean, 0.0, 0.0, 1)
+    half_obj = np.array([0.5 * (w[1] - w[0]) if b > 0 else 0.0 for w, b in ((wilson(int(a), int(b)), b) for a, b in zip(s, n))])
     se_between = rates.std(ddof=1) / math.sqrt(m)
     half = math.sqrt((Z95 * se_between) ** 2 + float(np.sum(half_obj**2)) / m**2)
     return Rate(mean, max(0.0, mean - half), min(1.0, mean + half), m)

@@ -29,3 +29,9 @@ def test_mean_of_rates():
     assert (one.lo, one.hi) == pytest.approx(wilson(8, 10))
     assert np.isnan(mean_of_rates(np.array([0]), np.array([0])).value)
     assert binomial_rate(3, 4).value == 0.75
+
+
+def test_empty_objects_count_as_zero_when_asked():
+    r = mean_of_rates(np.array([10, 0]), np.array([10, 0]), empty_as_zero=True)
+    assert r.value == pytest.approx(0.5) and r.n == 2
+    assert mean_of_rates(np.array([10, 0]), np.array([10, 0])).value == pytest.approx(1.0)

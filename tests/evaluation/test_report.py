@@ -1,0 +1,32 @@
+"""Table I aggregation on a hand-made verdict table with known answers."""
+
+from __future__ import annotations
+
+import pyarrow as pa
+import pytest
+
+from fgcore.evaluation.protocol import EVAL_SCHEMA
+from fgcore.evaluation.report import markdown_table, summarize
+
+
+def rows(method, view, successes, n_valid, category="mug", mode="executed"):
+    out = []
+    for i, s in enumerate(successes):
+        out.append(dict(method=method, mode=mode, category=category, view_id=view, object_id=view, grasp_index=i, rank=i, success=s, reason="success" if s else "dropped_shaking", n_valid=n_valid))
+    return out
+
+
+def table(records):
+    return pa.Table.from_pylist(records, schema=EVAL_SCHEMA)
+
+
+def test_omni_and_best_known_values():
+    recs = rows("funcgrasp", "v1", [True, True, False, True], 400) + rows("funcgrasp", "v2", [False, True], 100)
+    recs.append(dict(method="funcgrasp", mode="executed", category="mug", view_id="v3", object_id="v3", grasp_index=-1, rank=None, success=False, reason="no_grasp", n_valid=0))
+    s = summarize(table(recs), ("mug",))["funcgrasp"]["executed"]
+    assert s["mug"]["omni"]["value"] == pytest.approx((0.75 + 0.5 + 0.0) / 3)
+    assert s["mug"]["best"]["value"] == pytest.approx(1 / 3)  # v1 best succeeds, v2 fails, v3 has none
+    assert s["mug"]["grasps_per_object"] == pytest.approx(500 / 3)
+    assert s["avg"]["omni"] == pytest.approx(s["mug"]["omni"]["value"])
+    md = markdown_table(summarize(table(recs), ("mug",)), "executed", ("mug",), "t")
+    assert "FuncGrasp (ours)" in md and "41.7%" in md
