@@ -25,6 +25,7 @@ class TransferResult:
     T : (M, 4, 4) target-frame gripper poses; width : (M,) openings (m);
     source_index : (M,) index of the source grasp each came from;
     primitive : (M,) source primitive label of the left contact;
+    residual : (M,) larger distance (m) from a moved contact to the target surface;
     dropped : reason -> count for source grasps that could not be transferred.
     """
 
@@ -32,6 +33,7 @@ class TransferResult:
     width: np.ndarray
     source_index: np.ndarray
     primitive: np.ndarray
+    residual: np.ndarray
     dropped: dict
 
 
@@ -113,7 +115,7 @@ def transfer_grasps(
     w_src = np.asarray(w_src, dtype=np.float64).reshape(-1)
     dropped = {"missing_primitive": 0, "off_surface": 0, "too_wide": 0}
     if len(T_src) == 0:
-        return TransferResult(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, int), np.zeros(0, int), dropped)
+        return TransferResult(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, int), np.zeros(0, int), np.zeros(0), dropped)
     c = gripper.contacts(T_src, w_src)
     j = nearest_primitive(c[:, 0], centres_src)
     jp = nearest_primitive(c[:, 1], centres_src)
@@ -128,7 +130,7 @@ def transfer_grasps(
     shift = np.linalg.norm(q - moved, axis=-1).max(axis=1)
     on = shift <= max_contact_shift
     dropped["off_surface"] = int((~on).sum())
-    idx, j, T, moved, q, n, ds = idx[on], j[on], T[on], moved[on], q[on], n[on], ds[on]
+    idx, j, T, moved, q, n, shift = idx[on], j[on], T[on], moved[on], q[on], n[on], shift[on]
 
     b_old = T[:, :3, 0]
     gap = n[:, 1] - n[:, 0]
@@ -142,4 +144,4 @@ def transfer_grasps(
     dropped["too_wide"] = int((~fits).sum())
     left = centre - 0.5 * width[:, None] * b_new
     T_new = gripper.grasp_pose(left[fits], a_new[fits], b_new[fits], width[fits])
-    return TransferResult(T_new, width[fits], idx[fits], j[fits], dropped)
+    return TransferResult(T_new, width[fits], idx[fits], j[fits], shift[fits], dropped)

@@ -1,0 +1,198 @@
+"""Transfer of the source NSGF to one target (paper Sec. III-C), as plain functions.
+
+For one target with a completed shape (``ShapeField`` + its mesh, metric canonical frame):
+
+1. approximate the source NSGF by its primitives: at most ``max_per_primitive`` valid grasps per
+   source primitive, assigned by their left contact (``select_per_primitive``);
+2. move each to the target by the primitive offsets and re-align its baseline with the target's
+   normals (``transfer_grasps``);
+3. filter them in the simulator on the *completed* mesh (``sim_filter``; ablation A3 turns it off);
+4. fine-tune the target NSGF from the source weights on the survivors (``pre_fit``; ablation A2
+   starts from a fresh initialisation), for ``fit.iterations`` (paper: 40) of 2k points;
+5. query it at ``infer.n_points`` surface points: valid, collision-free, ranked grasps (ablation
+   A1 keeps the coarse width instead of the width search on the completed occupancy).
+
+The two baselines run on the same target: ``fixed_transfer`` moves the *whole* successful source
+label set through the same primitive correspondences (a fixed-size set as TransGrasp, no field,
+no filtering) and ``antipodal_cloud`` samples model-free antipodal grasps on the partial cloud.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from fgcore import gripper
+from fgcore.config import check
+from fgcore.grasps import make_grasps_table
+from fgcore.nsgf.fit import FitConfig, fit_nsgf
+from fgcore.nsgf.infer import InferConfig, infer_grasps, sample_surface
+from fgcore.nsgf.model import build_model
+from fgcore.nsgf.targets import TargetConfig, build_targets
+from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
+from fgcore.transfer.surface import closest_fn
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TransferConfig:
+    """The ``transfer`` section of params.yaml."""
+
+    max_targets: int = 6
+    """Test objects per category that get a transfer (one view each, first by view id); 0 = all."""
+    max_per_primitive: int = 5
+    """Source grasps kept per primitive to approximate the source NSGF (paper: <= 5)."""
+    primitive_points: int = 2048
+    """Surface points of the completed mesh given to the segmentation net for primitive centres."""
+    sim_filter: bool = True
+    """Filter transferred grasps in the simulator on the completed mesh (False = ablation A3)."""
+    pre_fit: bool = True
+    """Fine-tune from the source NSGF weights (False = ablation A2: train from scratch)."""
+    width_from_completion: bool = True
+    """Geometry-aware width by search on the completed occupancy (False = ablation A1)."""
+    max_contact_shift: float = 0.02
+    """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
+    fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40))
+    """Fine-tuning (paper: 40 iterations, 2k points, Adam)."""
+    targets: TargetConfig = field(default_factory=TargetConfig)
+    """How fine-tuning targets are built from the surviving grasps."""
+    infer: InferConfig = field(default_factory=InferConfig)
+    """Dense inference on the target (paper: 5k points)."""
+    baselines: bool = True
+    """Also produce the two baselines' grasps for the same targets."""
+
+    def validate(self) -> None:
+        check(self.max_targets >= 0, "max_targets", "must be >= 0")
+        check(self.max_per_primitive >= 1, "max_per_primitive", "must be >= 1")
+        check(self.primitive_points >= 16, "primitive_points", "must be >= 16")
+        check(self.max_contact_shift > 0, "max_contact_shift", "must be > 0")
+
+
+@dataclass
+class Source:
+    """Everything about the source object a transfer needs (metric canonical frame).
+
+    mesh : trimesh; field : its ShapeField; model : its fitted NSGF; centres : (S, 3) primitive
+    centres; T, width : (N, 4, 4), (N,) the NSGF's own valid grasps (dense inference);
+    labels_T, labels_w : the successful source labels (for the fixed-set baseline).
+    """
+
+    mesh: object
+    field: object
+    model: object
+    centres: np.ndarray
+    T: np.ndarray
+    width: np.ndarray
+    labels_T: np.ndarray
+    labels_w: np.ndarray
+
+
+def field_fns(shape_field):
+    """(feature_fn, occupancy_fn, confidence_fn) of a ShapeField for the NSGF."""
+    return shape_field.features, shape_field.occupancy, shape_field.confidence
+
+
+def infer_config(cfg: TransferConfig) -> InferConfig:
+    """The inference config with ablation A1 applied."""
+    import dataclasses
+
+    return dataclasses.replace(cfg.infer, width_from_completion=cfg.width_from_completion)
+
+
+def primitive_centres_of(seg_model, mesh, n_points: int, rng: np.random.Generator) -> np.ndarray:
+    """(S, 3) primitive centres of a mesh from ``n_points`` uniform surface points."""
+    from fgcore.primitives.infer import primitive_centres
+
+    pts, _ = sample_surface(mesh, n_points, rng)
+    centres, _ = primitive_centres(seg_model, pts.astype(np.float64), seed=int(rng.integers(2**31)))
+    return centres
+
+
+def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg: TransferConfig, rng) -> Source:
+    """Dense grasps of the source NSGF and its primitive centres, computed once per category."""
+    f, o, c = field_fns(shape_field)
+    table, stats = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, origin="nsgf_source")
+    from fgcore.grasps import poses_and_widths
+
+    T, w = poses_and_widths(table)
+    log.info("source NSGF: %d valid grasps from %d points", len(T), stats["n_points"])
+    centres = primitive_centres_of(seg_model, mesh, cfg.primitive_points, rng)
+    return Source(mesh, shape_field, model, centres, T, w, labels_T, labels_w)
+
+
+@dataclass
+class TargetResult:
+    """One target's outputs: the grasps tables of each method and the step statistics."""
+
+    funcgrasp: object
+    fixed_transfer: object | None
+    stats: dict
+    model_state: dict | None = None
+
+
+def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *, object_id: str | None = None, progress: bool = False) -> TargetResult:
+    """Transfer the source NSGF to one completed target (metric canonical frame of the estimate)."""
+    from fgcore.sim import run_trials
+
+    times = {}
+    t0 = time.perf_counter()
+    centres_tgt = primitive_centres_of(seg_model, mesh, cfg.primitive_points, rng)
+    times["s_primitives"] = time.perf_counter() - t0
+    closest = closest_fn(mesh)
+
+    t = time.perf_counter()
+    left = gripper.contacts(source.T, source.width)[:, 0]
+    chosen = select_per_primitive(left, source.centres, cfg.max_per_primitive, rng) if len(left) else np.zeros(0, int)
+    moved = transfer_grasps(source.T[chosen], source.width[chosen], source.centres, centres_tgt, closest, max_contact_shift=cfg.max_contact_shift)
+    times["s_transfer"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    if cfg.sim_filter and len(moved.T):
+        results = run_trials(mesh, moved.T, moved.width, sim_config, runner, progress=progress)
+        ok = np.array([r.success for r in results], dtype=bool)
+    else:
+        ok = np.ones(len(moved.T), dtype=bool)
+    times["s_sim_filter"] = time.perf_counter() - t
+    stats = {
+        "n_source_grasps": int(len(source.T)),
+        "n_selected": int(len(chosen)),
+        "n_transferred": int(len(moved.T)),
+        "n_survived": int(ok.sum()),
+        "n_primitives_target": int(np.isfinite(centres_tgt).all(axis=1).sum()),
+        **{f"dropped_{k}": v for k, v in moved.dropped.items()},
+    }
+
+    t = time.perf_counter()
+    f, o, c = field_fns(shape_field)
+    model = build_model(source.model.cfg, seed=int(rng.integers(2**31)))
+    init = {k: v.clone() for k, v in source.model.state_dict().items()} if cfg.pre_fit else None
+    if ok.any():
+        targets, _ = build_targets(mesh, moved.T[ok], moved.width[ok], np.ones(int(ok.sum()), bool), cfg.targets, rng, where=f"{object_id}: transferred grasps")
+        targets = targets.with_features(f)
+        model, history = fit_nsgf(model, targets, cfg.fit, rng, init_state=init, progress=progress)
+        stats["fit_loss_first"] = history[0]["total"] if history else None
+        stats["fit_loss_last"] = history[-1]["total"] if history else None
+    elif init is not None:
+        model.load_state_dict(init)
+        stats["fit_skipped"] = "no surviving grasp: the source weights are used as they are"
+    times["s_finetune"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, object_id=object_id, origin="funcgrasp")
+    times["s_infer"] = time.perf_counter() - t
+    stats.update({f"infer_{k}": v for k, v in inf.items()})
+
+    fixed = None
+    if cfg.baselines:
+        fx = transfer_grasps(source.labels_T, source.labels_w, source.centres, centres_tgt, closest, max_contact_shift=cfg.max_contact_shift)
+        order = np.argsort(fx.residual, kind="stable")  # non-learned rank: best-landing contacts first
+        fixed = make_grasps_table(fx.T[order], fx.width[order], object_id=object_id, origin="fixed_transfer", confidence=-fx.residual[order], rank=np.arange(len(order)))
+        stats["n_fixed_transfer"] = int(len(fx.T))
+    times["s_total"] = time.perf_counter() - t0
+    stats.update(times)
+    return TargetResult(table, fixed, stats, {k: v.detach().clone() for k, v in model.state_dict().items()})
