@@ -1,0 +1,211 @@
+"""The ``transfer`` stage for one category: read upstream artifacts, transfer to each target, write.
+
+Inputs (default locations under ``artifacts/``):
+``infer_geometry/<c>/geometry.parquet`` + ``meshes/`` + ``fields/`` (the targets' completed shapes),
+``render/views.parquet`` + ``views.mcap`` (test views; the partial clouds for the antipodal baseline),
+``annotate_source/<c>/mesh.ply`` + ``source_grasps.parquet`` (the source and its labels),
+``fit_source/<c>/nsgf.pt`` + ``field.npz`` (the source NSGF and the shape field it was fitted with),
+``train_segmentation/<c>/model.pt`` (the primitive segmentation net).
+
+Outputs in ``artifacts/transfer/<c>/`` (atomic): ``targets.parquet`` (``transfer_targets/v1``: one
+row per target with counts and timings), ``grasps/<view>/<method>.parquet`` (``grasps/v1``, poses in
+the *estimated* metric canonical frame with ``T_cam_gripper`` filled), ``nsgf/<view>.pt`` (the
+target's NSGF), ``figures/<view>.png``, ``scene.mcap`` (each target at its own log time) and
+``metrics.json`` (means of the counts and timings).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+from tqdm import tqdm
+
+from fgcore.artifacts import POSE_TYPE, atomic_dir, poses_to_arrow, read_table, require, schema, write_json, write_table
+from fgcore.config import BaseConfig, rng as make_rng
+from fgcore.grasps import poses_and_widths, read_grasps, write_grasps
+from fgcore.transfer.pipeline import TransferConfig, prepare_source, transfer_target
+
+log = logging.getLogger(__name__)
+
+METHODS = ("funcgrasp", "fixed_transfer", "antipodal_cloud")
+"""Grasp sets written per target: ours and the two baselines."""
+
+TARGETS_SCHEMA = schema(
+    "transfer_targets/v1",
+    [
+        pa.field("view_id", pa.string(), nullable=False),
+        pa.field("object_id", pa.string(), nullable=False),
+        pa.field("category", pa.string(), nullable=False),
+        pa.field("status", pa.string(), nullable=False),
+        pa.field("error", pa.string()),
+        pa.field("T_cam_obj_est", POSE_TYPE),
+        pa.field("scale_est", pa.float64()),
+        pa.field("n_grasps", pa.int64()),
+        pa.field("n_fixed_transfer", pa.int64()),
+        pa.field("n_antipodal_cloud", pa.int64()),
+        pa.field("stats_json", pa.string()),
+    ],
+)
+"""One row per target view: status "ok" | "failed" (error says why), the estimated pose used,
+grasp counts per method and the step statistics and timings as JSON."""
+
+
+@dataclass(frozen=True)
+class TransferInputs:
+    """Upstream artifact folders of one category."""
+
+    geometry: Path
+    views_index: Path
+    views_mcap: Path
+    source: Path
+    fit_source: Path
+    segmentation: Path
+
+    @classmethod
+    def default(cls, category: str, root: str | Path = "artifacts") -> "TransferInputs":
+        r = Path(root)
+        return cls(r / "infer_geometry" / category, r / "render" / "views.parquet", r / "render" / "views.mcap",
+                   r / "annotate_source" / category, r / "fit_source" / category, r / "train_segmentation" / category / "model.pt")
+
+
+def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
+    """The first successfully completed view (by view id) of each test object, at most ``max_targets``."""
+    rows = sorted((r for r in geometry.to_pylist() if r["status"] == "ok"), key=lambda r: r["view_id"])
+    first: dict[str, dict] = {}
+    for r in rows:
+        first.setdefault(r["object_id"], r)
+    chosen = [first[k] for k in sorted(first)]
+    return chosen[:max_targets] if max_targets else chosen
+
+
+def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):
+    import trimesh
+
+    from fgcore.dataset.objects import load_mesh
+    from fgcore.geometry.field import ShapeField
+    from fgcore.nsgf.model import load_nsgf
+
+    mesh = load_mesh(require(inp.source / "mesh.ply", "annotate_source"))
+    labels = read_grasps(require(inp.source / "source_grasps.parquet", "annotate_source"))
+    T, w = poses_and_widths(labels)
+    ok = np.array([bool(s) for s in labels.column("success").to_pylist()])
+    model, _ = load_nsgf(require(inp.fit_source / "nsgf.pt", "fit_source"))
+    field = ShapeField.load(require(inp.fit_source / "field.npz", "fit_source"))
+    assert isinstance(mesh, trimesh.Trimesh)
+    return prepare_source(mesh, field, model, seg, T[ok], w[ok], cfg, rng)
+
+
+def _antipodal(view, T_cam_obj_est: np.ndarray, cfg, rng):
+    """Baseline (ii) on the view's partial cloud -> (T in the estimated canonical frame, T_cam, w, score)."""
+    from fgcore.baselines.antipodal_cloud import AntipodalCloudConfig, sample_antipodal_cloud
+    from fgcore.transforms import invert
+
+    cloud = view.partial_cloud().astype(np.float64)
+    T_cam_world = invert(view.T_world_cam)
+    table_point = T_cam_world[:3, 3]
+    table_normal = T_cam_world[:3, 2]
+    T_cam, w, s = sample_antipodal_cloud(cloud, np.zeros(3), table_point, table_normal, AntipodalCloudConfig(), rng)
+    return invert(T_cam_obj_est) @ T_cam if len(T_cam) else T_cam, T_cam, w, s
+
+
+def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: str, inp: TransferInputs, out_dir: Path) -> dict:
+    """Transfer to every chosen target of ``category`` and write ``out_dir`` atomically -> metrics."""
+    import json
+
+    import torch
+    import trimesh
+
+    from fgcore.errors import FuncGraspError
+    from fgcore.geometry.field import ShapeField
+    from fgcore.geometry.infer import GEOMETRY_SCHEMA, safe_name
+    from fgcore.grasps import make_grasps_table
+    from fgcore.nsgf.model import NSGF, save_nsgf
+    from fgcore.primitives.segnet import load_segnet
+    from fgcore.sim import LocalRunner
+    from fgcore.views import read_views
+    from fgcore.viz.plots import save_mesh_grasps
+    from fgcore.viz.scene import SceneWriter
+
+    torch.set_num_threads(base.threads)
+    geometry = read_table(require(inp.geometry / "geometry.parquet", f"infer_geometry@{category}"), GEOMETRY_SCHEMA)
+    targets = choose_targets(geometry, cfg.max_targets)
+    if not targets:
+        raise FuncGraspError(f"{inp.geometry / 'geometry.parquet'}: no successfully completed test view to transfer to")
+    seg = load_segnet(inp.segmentation)
+    runner = LocalRunner(processes=base.threads)
+    source = _load_source(inp, cfg, seg, make_rng(base, "transfer", category, "source"))
+    wanted = {r["view_id"] for r in targets}
+    views = {v.view_id: v for v in read_views(require(inp.views_mcap, "render"), categories=[category], splits=["test"]) if v.view_id in wanted}
+
+    rows, stats_all = [], []
+    with atomic_dir(out_dir) as tmp:
+        scene = SceneWriter(tmp / "scene.mcap", metadata={"category": category, "frame": "estimated canonical object frame"})
+        for k, row in enumerate(tqdm(targets, desc=f"transfer {category}", unit="target")):
+            vid, name = row["view_id"], safe_name(row["view_id"])
+            rng = make_rng(base, "transfer", category, vid)
+            record = {"view_id": vid, "object_id": row["object_id"], "category": category, "status": "ok", "error": None,
+                      "T_cam_obj_est": row["T_cam_obj_est"], "scale_est": row["scale_est"]}
+            try:
+                mesh = trimesh.load(Path(row["mesh_path"]), force="mesh", process=False)
+                field = ShapeField.load(Path(row["field_path"]))
+                res = transfer_target(source, mesh, field, seg, cfg, sim_config, runner, rng, object_id=row["object_id"])
+            except FuncGraspError as exc:
+                log.warning("target %s failed: %s", vid, exc)
+                rows.append(record | {"status": "failed", "error": str(exc), "n_grasps": 0, "n_fixed_transfer": 0, "n_antipodal_cloud": 0, "stats_json": "{}"})
+                continue
+            T_cam_obj = np.asarray(row["T_cam_obj_est"], dtype=np.float64).reshape(4, 4)
+            gdir = tmp / "grasps" / name
+            gdir.mkdir(parents=True, exist_ok=True)
+            T, w = poses_and_widths(res.funcgrasp)
+            write_grasps(with_camera(res.funcgrasp, T_cam_obj), gdir / "funcgrasp.parquet")
+            n_fixed = n_anti = 0
+            if res.fixed_transfer is not None:
+                write_grasps(with_camera(res.fixed_transfer, T_cam_obj), gdir / "fixed_transfer.parquet")
+                n_fixed = res.fixed_transfer.num_rows
+                Ta, Ta_cam, wa, sa = _antipodal(views[vid], T_cam_obj, cfg, make_rng(base, "transfer", category, vid, "antipodal"))
+                anti = make_grasps_table(Ta.reshape(-1, 4, 4), wa, object_id=row["object_id"], origin="antipodal_cloud", confidence=sa, rank=np.arange(len(wa)), T_cam_gripper=Ta_cam.reshape(-1, 4, 4))
+                write_grasps(anti, gdir / "antipodal_cloud.parquet")
+                n_anti = len(wa)
+            model = NSGF(source.model.cfg)
+            model.load_state_dict(res.model_state)
+            (tmp / "nsgf").mkdir(exist_ok=True)
+            save_nsgf(model, tmp / "nsgf" / f"{name}.pt", {"category": category, "view_id": vid, "object_id": row["object_id"]})
+            (tmp / "figures").mkdir(exist_ok=True)
+            top = slice(0, 200)
+            save_mesh_grasps(tmp / "figures" / f"{name}.png", mesh, T[top], w[top], title=f"{vid}: {len(T)} grasps (top 200 by confidence)")
+            t_ns = k * 1_000_000_000
+            scene.mesh("/completed", f"{name}/mesh", mesh.vertices, mesh.faces, frame_id="object", log_time_ns=t_ns)
+            scene.grippers("/grasps", f"{name}/grasps", T[::max(1, len(T) // 300)], w[::max(1, len(T) // 300)], frame_id="object", log_time_ns=t_ns)
+            stats = dict(res.stats)
+            stats_all.append(stats)
+            rows.append(record | {"n_grasps": len(T), "n_fixed_transfer": n_fixed, "n_antipodal_cloud": n_anti, "stats_json": json.dumps(stats, sort_keys=True, default=float)})
+        scene.close()
+        table = pa.Table.from_pylist(rows, schema=TARGETS_SCHEMA)
+        write_table(table, TARGETS_SCHEMA, tmp / "targets.parquet")
+        metrics = summarize_stats(rows, stats_all)
+        write_json(metrics, tmp / "metrics.json")
+    return metrics
+
+
+def with_camera(table: pa.Table, T_cam_obj: np.ndarray) -> pa.Table:
+    """Fill ``T_cam_gripper = T_cam_obj @ T_obj_gripper`` of a grasps table."""
+    T, _ = poses_and_widths(table)
+    col = poses_to_arrow(T_cam_obj @ T) if len(T) else pa.array([], type=POSE_TYPE)
+    return table.set_column(table.schema.get_field_index("T_cam_gripper"), table.schema.field("T_cam_gripper"), col)
+
+
+def summarize_stats(rows: list[dict], stats: list[dict]) -> dict:
+    """Means of counts and timings over the successful targets, and the failure count."""
+    out = {"targets": len(rows), "failed": sum(r["status"] != "ok" for r in rows)}
+    keys = sorted({k for s in stats for k, v in s.items() if isinstance(v, (int, float)) and v is not None})
+    for k in keys:
+        vals = [s[k] for s in stats if isinstance(s.get(k), (int, float))]
+        if vals:
+            out[f"mean_{k}"] = float(np.mean(vals))
+    if stats:
+        out["max_s_total"] = float(max(s["s_total"] for s in stats))
+    return out
