@@ -65,6 +65,10 @@ class AugmentConfig:
     up_axes: dict = dataclasses.field(default_factory=dict)
     """Up-axis overrides for real data, by category or "<Cat>_<id>" object key, e.g. {bottle: y}.
     Defaults: ShapeNet y; ACRONYM mug z, bowl z, bottle y."""
+    remesh_resolution: int = 128
+    """Real meshes that are open or made of several intersecting parts (typical of ShapeNet) are
+    re-meshed watertight by voxel filling at this many voxels along their longest side;
+    0 rejects them instead ("not_watertight") or keeps only their largest part."""
     segments: int = 48
     """Facets around the axis of revolved procedural bodies (bowls and bottles use 4/3 as many)."""
     contact_sheet_columns: int = 10
@@ -75,6 +79,7 @@ class AugmentConfig:
         check(self.source == "procedural" or bool(self.root), "root", f"must name the data folder for source {self.source!r}")
         check(0.0 <= self.test_fraction < 1.0, "test_fraction", "must be in [0, 1)")
         check(self.segments >= 12, "segments", "must be >= 12")
+        check(self.remesh_resolution == 0 or 16 <= self.remesh_resolution <= 512, "remesh_resolution", "must be 0 or in [16, 512]")
         check(self.contact_sheet_columns >= 1, "contact_sheet_columns", "must be >= 1")
         for k, v in self.up_axes.items():
             check(isinstance(v, str), f"up_axes.{k}", "must be an axis name like y or -z")

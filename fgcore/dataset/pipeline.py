@@ -76,7 +76,7 @@ def real_shapes(base: BaseConfig, cfg: AugmentConfig) -> Iterator[BaseShape]:
         stem = f"{src.category}_{cfg.source}_{src.model_id}"
         seen[stem] += 1
         name = stem if seen[stem] == 1 else f"{stem}_{seen[stem] - 1}"
-        fixed = repair(src.mesh)
+        fixed = repair(src.mesh, remesh_resolution=cfg.remesh_resolution)
         if fixed.mesh is None:
             yield BaseShape(name, src.category, cfg.source, None, {}, fixed.actions, fixed.rejection)
             continue
@@ -112,49 +112,65 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     shapes_it = procedural_shapes(base, cfg) if cfg.source == "procedural" else real_shapes(base, cfg)
-    bases: list[BaseShape] = []
-    rows: list[dict[str, Any]] = []
-    sheet_meshes: dict[str, list] = {c: [] for c in base.categories}
-    variant_row: list = []
     with atomic_dir(out_dir) as tmp:
-        (tmp / "meshes").mkdir()
-        for b in tqdm(shapes_it, desc="augment", unit="shape", leave=False):
-            bases.append(b)
+        bases = list(tqdm(shapes_it, desc="base shapes", unit="shape", leave=False))
         splits: dict[str, str] = {}
         for category in base.categories:
             names = [b.name for b in bases if b.category == category and b.mesh is not None]
             splits.update(aug.split_base_shapes(names, cfg.test_fraction, rng(base, STAGE, "split", category)))
-        first = next((b for b in bases if b.mesh is not None and b.category == base.categories[0]), None)
-        for b in bases:
-            if b.mesh is None:
-                rows.append(_row(b, "orig", 1.0, 1.0, None, None, None, {}))
-                continue
-            todo = [(1.0, 1.0)] + (list(aug.variants(b.category)) if cfg.augment else [])
-            for taper, stretch in todo:
-                mesh, kp = aug.augment(b.mesh, taper, stretch, b.keypoints)
-                mesh = _float32(canonical_order(mesh))
-                name = aug.variant_name(taper, stretch)
-                object_id = f"{b.name}_{name}"
-                (tmp / "meshes" / f"{object_id}.ply").write_bytes(_ply_bytes(mesh))
-                rel = (out_dir / "meshes" / f"{object_id}.ply").as_posix()
-                rows.append(_row(b, name, taper, stretch, splits[b.name], mesh, rel, kp))
-                if name == "orig" and len(sheet_meshes[b.category]) < cfg.contact_sheet_columns:
-                    sheet_meshes[b.category].append((b.name, mesh))
-                if b is first:
-                    variant_row.append((name, mesh))
+        rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes")
         write_table({f.name: [r[f.name] for r in rows] for f in OBJECTS_SCHEMA}, OBJECTS_SCHEMA, tmp / "objects.parquet")
         metrics = _metrics(rows, bases)
         write_json(metrics, tmp / "metrics.json")
-        from fgcore.dataset.sheet import contact_sheet
-
-        sheet_rows = [(c, sheet_meshes[c]) for c in base.categories if sheet_meshes[c]]
-        if cfg.augment and variant_row:
-            sheet_rows.append((f"{first.name} variants", variant_row))
-        if sheet_rows:
-            contact_sheet(sheet_rows, tmp / "contact_sheet.png")
+        _sheet(base, cfg, bases, rows, meshes, tmp / "contact_sheet.png")
     log.info("augment: %d objects (%d base shapes, %d rejected) in %.1f s", metrics["objects"],
              len(bases), metrics["rejected"], time.perf_counter() - t0)
     return metrics
+
+
+def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentConfig, mesh_dir: Path,
+                   final_dir: Path) -> tuple[list[dict[str, Any]], dict[str, trimesh.Trimesh]]:
+    """Write every variant of every accepted base shape as PLY into ``mesh_dir``.
+
+    Returns the objects.parquet rows (rejected base shapes included; ``mesh_path`` under
+    ``final_dir``) and {object_id: mesh} of the written meshes.
+    """
+    mesh_dir.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    meshes: dict[str, trimesh.Trimesh] = {}
+    for b in tqdm(bases, desc="variants", unit="shape", leave=False):
+        if b.mesh is None:
+            rows.append(_row(b, "orig", 1.0, 1.0, None, None, None, {}))
+            continue
+        for taper, stretch in [(1.0, 1.0)] + (list(aug.variants(b.category)) if cfg.augment else []):
+            mesh, kp = aug.augment(b.mesh, taper, stretch, b.keypoints)
+            mesh = _float32(canonical_order(mesh))
+            name = aug.variant_name(taper, stretch)
+            object_id = f"{b.name}_{name}"
+            (mesh_dir / f"{object_id}.ply").write_bytes(_ply_bytes(mesh))
+            rel = (final_dir / f"{object_id}.ply").as_posix()
+            rows.append(_row(b, name, taper, stretch, splits[b.name], mesh, rel, kp))
+            meshes[object_id] = mesh
+    return rows, meshes
+
+
+def _sheet(base: BaseConfig, cfg: AugmentConfig, bases: list[BaseShape], rows: list[dict[str, Any]],
+           meshes: dict[str, trimesh.Trimesh], path: Path) -> None:
+    """Contact sheet: the first base shapes of each category, then the variants of the first one."""
+    from fgcore.dataset.sheet import contact_sheet
+
+    sheet_rows = []
+    for c in base.categories:
+        items = [(r["base_shape"], meshes[r["object_id"]]) for r in rows
+                 if r["category"] == c and r["augmentation"] == "orig" and r["object_id"] in meshes]
+        if items:
+            sheet_rows.append((c, items[: cfg.contact_sheet_columns]))
+    first = next((b for b in bases if b.mesh is not None), None)
+    if cfg.augment and first is not None:
+        variants = [(r["augmentation"], meshes[r["object_id"]]) for r in rows if r["base_shape"] == first.name]
+        sheet_rows.append((f"{first.name} variants", variants))
+    if sheet_rows:
+        contact_sheet(sheet_rows, path)
 
 
 def _row(b: BaseShape, name: str, taper: float, stretch: float, split: str | None,

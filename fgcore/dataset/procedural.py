@@ -11,10 +11,10 @@ exact manifold boolean; a rounded-square bottle is a revolved bottle whose cross
 warped radially into superellipses. Ranges (see ``docs/dataset.md``) follow real objects:
 
 - mug: 8-13 cm tall (``height_range``), body 6.4-9.2 cm across; straight, tapered or curved
-  body; wall 2.5-6 mm, bottom 4-12 mm, optional recessed base; round, D-shaped or squarish
-  handle 4.5-7 cm high, reaching 2.2-3.6 cm out, 6-12 mm thick and 8-18 mm wide.
+  body; wall 2.5-7 mm, bottom 4-14 mm, optional recessed base; round, D-shaped or squarish
+  handle 4.5-7 cm high with a 1.4-2.8 cm finger hole, 6-12 mm thick and 8-18 mm wide.
 - bowl: 10-25 cm across (``diameter_range``), depth 0.28-0.5 of the diameter; hemispherical,
-  conical or flat-bottomed; wall 3-7 mm; optional foot ring and rim lip.
+  conical or flat-bottomed; wall 3-9 mm; optional foot ring and rim lip.
 - bottle: 15-35 cm tall (``height_range``), body 4.5-7.8 cm across (the gripper opens 8 cm),
   round or rounded-square; round, conical or S-shaped shoulder; neck 2-3.8 cm wide and
   1.5-30% of the height long; a cap, optionally a bead below it.
@@ -134,7 +134,9 @@ def _rim(shell) -> tuple[float, float]:
     """(r, z) of the middle of the rim: centre of the wall's top 0.5 mm in the (r, z) profile."""
     top = (shell ^ shapes.box(0.0, 1.0, -1.0, 1.0)).bounds()[3]
     b = (shell ^ shapes.box(0.0, 1.0, top - 5e-4, top + 1.0)).bounds()
-    return float((b[0] + b[2]) / 2), float(top)
+    r = (b[0] + b[2]) / 2
+    z = (shell ^ shapes.box(r - 1e-4, r + 1e-4, -1.0, 1.0)).bounds()[3]  # the surface above r
+    return float(r), float(z)
 
 
 def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float] = MUG_HEIGHT) -> dict[str, Any]:
@@ -146,8 +148,8 @@ def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float
     q = _u(rng, 0.78, 0.9) if rng.random() < 0.5 else _u(rng, 1.1, 1.25)
     p["radius_bottom"], p["radius_top"] = 2 * R / (1 + q), 2 * R * q / (1 + q)
     p["bulge"] = _u(rng, -0.1, -0.04) if rng.random() < 0.4 else _u(rng, 0.05, 0.12)
-    p["wall"] = w = _u(rng, 0.0025, 0.006)
-    p["bottom"] = tb = _u(rng, 0.004, 0.012)
+    p["wall"] = w = _u(rng, 0.0025, 0.007)
+    p["bottom"] = tb = _u(rng, 0.004, 0.014)
     p["base_fillet"] = _u(rng, 0.002, 0.007)
     p["base_recess"] = _u(rng, 0.0012, min(0.003, tb - 0.0025)) if rng.random() < 0.5 else 0.0
     p["handle"] = str(rng.choice(["round", "d_shaped", "squarish"]))
@@ -157,7 +159,7 @@ def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float
     span = min(_u(rng, 0.045, 0.07), H - top_margin - (0.01 + b))
     p["handle_top_z"] = H - top_margin
     p["handle_bottom_z"] = H - top_margin - span
-    p["handle_reach"] = _u(rng, 0.022, 0.036) + b
+    p["handle_reach"] = _u(rng, 0.014, 0.028) + b  # centre line; the finger hole is 1.4-2.8 cm
     p["handle_end_angle"] = _u(rng, 60.0, 75.0)
     return p
 
@@ -215,7 +217,7 @@ def sample_bowl_params(rng: np.random.Generator, diameter_range: tuple[float, fl
     p: dict[str, Any] = {}
     p["diameter"] = D = _u(rng, *diameter_range)
     p["style"] = style = str(rng.choice(["hemispherical", "conical", "flat_bottomed"]))
-    p["thickness"] = t = _u(rng, 0.003, 0.0045) + 0.015 * (D - 0.10)
+    p["thickness"] = t = _u(rng, 0.003, 0.006) + 0.02 * (D - 0.10)
     p["bottom"] = t * _u(rng, 1.0, 1.6)
     p["foot"] = bool(rng.random() < 0.5)
     p["lip"] = bool(rng.random() < 0.5)
@@ -276,7 +278,7 @@ def sample_bottle_params(rng: np.random.Generator, height_range: tuple[float, fl
     """Sample bottle parameters (metres): body section, shoulder, neck, cap."""
     p: dict[str, Any] = {}
     p["height"] = H = _u(rng, *height_range)
-    p["radius"] = Rb = float(np.clip(H * _u(rng, 0.1, 0.17), 0.0225, 0.039))
+    p["radius"] = Rb = _u(rng, 0.0225, min(0.039, max(0.027, 0.15 * H)))
     p["section"] = str(rng.choice(["round", "round", "rounded_square"]))
     p["square_exponent"] = _u(rng, 3.0, 5.0)
     p["shoulder"] = str(rng.choice(["round", "conical", "s_curve"]))

@@ -79,7 +79,7 @@ def contact_sheet(
 ) -> None:
     """Write a PNG grid: one row per (label, [(caption, mesh), ...]) entry.
 
-    ``half_extent`` (m) defaults, per row, to just over half the largest object extent in that
+    ``half_extent`` (m) defaults, per row, to 0.62 times the largest object extent in that
     row, so the tiles of one row share a scale (see the 10 cm bar).
     """
     import matplotlib
@@ -90,7 +90,7 @@ def contact_sheet(
     ncols = max(len(items) for _, items in rows)
     fig, axes = plt.subplots(len(rows), ncols, figsize=(1.6 * ncols, 1.75 * len(rows)), squeeze=False)
     for r, (label, items) in enumerate(rows):
-        half = half_extent or 0.55 * max(float(np.max(m.extents)) for _, m in items)
+        half = half_extent or 0.62 * max(float(np.max(m.extents)) for _, m in items)
         for c in range(ncols):
             ax = axes[r][c]
             ax.set_axis_off()

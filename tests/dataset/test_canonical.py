@@ -58,12 +58,13 @@ def test_detect_handle_axis_on_rotated_mug(generated, angle, up, expect):
     assert np.allclose(canon.extents, generated["mug"][0].mesh.extents, atol=1e-9)
 
 
-def test_detect_handle_axis_y_up(generated):
-    mug = generated["mug"][1].mesh.copy()
-    mug.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))  # z -> -y ... y up
-    mug.apply_transform(trimesh.transformations.rotation_matrix(np.pi, [1, 0, 0]))
-    up = "y" if np.argmax(np.abs(mug.extents - generated["mug"][1].mesh.extents[2]) < 1e-9) == 1 else "-y"
+@pytest.mark.parametrize("up,angle", [("y", -90.0), ("-y", 90.0)])
+def test_y_up_mug_round_trip(generated, up, angle):
+    ref = generated["mug"][1].mesh
+    mug = ref.copy()
+    mug.apply_transform(trimesh.transformations.rotation_matrix(np.deg2rad(angle), [1, 0, 0]))  # z -> +-y
+    assert mug.extents[1] == pytest.approx(ref.extents[2])
     front = detect_handle_axis(mug, up)
+    assert front == "x"
     canon, _ = canonicalize(mug, up, front)
-    assert np.allclose(canon.extents, generated["mug"][1].mesh.extents, atol=1e-9)
-    assert canon.vertices[:, 0].max() == pytest.approx(generated["mug"][1].mesh.vertices[:, 0].max(), abs=1e-9)
+    assert np.allclose(canon.vertices, ref.vertices, atol=1e-9)  # back where it started

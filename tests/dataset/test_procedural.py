@@ -130,3 +130,29 @@ def test_deterministic():
 def test_unknown_category():
     with pytest.raises(FuncGraspError, match="category"):
         procedural.generate("chair", np.random.default_rng(0))
+
+
+def _descriptors(mesh: trimesh.Trimesh) -> dict[str, float]:
+    """Scale and shape descriptors of a canonical mesh (handle along +x for mugs)."""
+    e = mesh.extents
+    return {"height": e[2], "width": e[1], "protrusion": e[0] - e[1], "aspect": e[2] / e[1],
+            "hull_ratio": mesh.volume / mesh.convex_hull.volume}
+
+
+@pytest.mark.acronym
+def test_real_acronym_objects_inside_procedural_envelope(acronym_dir):
+    """The real ShapeNetSem objects of the shared sample lie inside the generator's range."""
+    from fgcore.dataset import loaders
+    from fgcore.dataset.canonical import canonicalize, detect_handle_axis
+
+    envelope: dict[str, list] = {}
+    for src in loaders.iter_acronym(acronym_dir, ["mug", "bowl", "bottle"]):
+        front = detect_handle_axis(src.mesh, src.up_axis) if src.category == "mug" else None
+        real = _descriptors(canonicalize(src.mesh, src.up_axis, front)[0])
+        if src.category not in envelope:
+            envelope[src.category] = [_descriptors(procedural.generate(src.category, np.random.default_rng(i)).mesh)
+                                      for i in range(30)]
+        proc = envelope[src.category]
+        for k, v in real.items():
+            lo, hi = min(d[k] for d in proc), max(d[k] for d in proc)
+            assert lo - 1e-3 <= v <= hi + 1e-3, (src.key, k, v, lo, hi)

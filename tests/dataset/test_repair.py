@@ -76,3 +76,32 @@ def test_input_not_modified():
     n = len(holed.faces)
     repair(holed)
     assert len(holed.faces) == n
+
+
+def test_intersecting_parts_voxel_remeshed_into_one():
+    a = trimesh.creation.box(extents=(0.06, 0.02, 0.02))
+    b = trimesh.creation.box(extents=(0.02, 0.02, 0.06))
+    b.apply_translation((0.0, 0.0, 0.03))
+    parts = trimesh.util.concatenate([a, b])  # a "T" as two overlapping closed parts
+    union_volume = a.volume + b.volume - 0.02 * 0.02 * 0.01
+    plain = repair(parts)
+    assert "kept_largest_of_2_components" in plain.actions
+    assert abs(plain.mesh.volume - a.volume) < 1e-12  # without re-meshing one part is lost
+    r = repair(parts, remesh_resolution=64)
+    assert "voxel_remeshed:64" in r.actions and r.mesh.is_watertight and len(r.mesh.faces) <= 20000
+    pitch = 0.06 / 64
+    assert union_volume < r.mesh.volume < union_volume * 1.15  # grows by about half a voxel a side
+    assert np.allclose(r.mesh.bounds, parts.bounds, atol=1.5 * pitch)
+
+
+def test_open_cavity_stays_open_after_remesh(generated):
+    mug = generated["mug"][0]
+    r0 = repair(mug.mesh, remesh_resolution=64)
+    assert r0.actions == []  # clean meshes are not re-meshed
+    from fgcore.dataset.repair import voxel_remesh
+
+    v = voxel_remesh(mug.mesh, 96, max_faces=0)
+    assert v.is_watertight
+    assert not v.contains([mug.keypoints["cavity_bottom"] + [0, 0, 0.015]])[0]  # cavity not filled
+    assert not v.contains([mug.keypoints["handle_hole"]])[0]  # handle hole kept
+    assert mug.mesh.volume < v.volume < 1.35 * mug.mesh.volume  # thin walls grow by ~1 voxel

@@ -1,0 +1,1 @@
+"""Tests of fgcore.dataset (a package so module names cannot clash with other test folders)."""
