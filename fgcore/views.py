@@ -372,16 +372,33 @@ def _json_decoder_factory():
 
 
 def _ns(stamp: Any) -> int:
+    """Foxglove (sec, nsec), protobuf (seconds, nanos) or ROS 2 (sec, nanosec) stamp -> ns."""
     if stamp is None:
         return 0
     sec = getattr(stamp, "sec", None) or getattr(stamp, "seconds", None) or 0
-    nsec = getattr(stamp, "nsec", None) or getattr(stamp, "nanos", None) or 0
+    nsec = getattr(stamp, "nsec", None) or getattr(stamp, "nanos", None) or getattr(stamp, "nanosec", None) or 0
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
+def _header(msg: Any) -> Any:
+    return getattr(msg, "header", None)
+
+
 def _msg_time(msg: Any, log_time: int) -> int:
-    t = _ns(getattr(msg, "timestamp", None))
+    """Header time of a Foxglove (``timestamp``) or ROS (``header.stamp``) message, else log time."""
+    stamp = getattr(msg, "timestamp", None)
+    if stamp is None and _header(msg) is not None:
+        stamp = getattr(_header(msg), "stamp", None)
+    t = _ns(stamp)
     return t if t else int(log_time)
+
+
+def _frame_id(msg: Any) -> str:
+    """``frame_id`` of a Foxglove message or ``header.frame_id`` of a ROS one."""
+    f = getattr(msg, "frame_id", None)
+    if f is None and _header(msg) is not None:
+        f = getattr(_header(msg), "frame_id", None)
+    return f or ""
 
 
 def decode_image(msg: Any, where: str) -> np.ndarray:
@@ -389,6 +406,7 @@ def decode_image(msg: Any, where: str) -> np.ndarray:
     w, h, step = int(msg.width or 0), int(msg.height or 0), int(msg.step or 0)
     enc = (msg.encoding or "").strip()
     data = bytes(msg.data or b"")
+    big = bool(getattr(msg, "is_bigendian", 0) or 0)  # ROS sensor_msgs/Image
     dtypes = {"32FC1": "<f4", "16UC1": "<u2", "mono16": "<u2", "mono8": "u1", "8UC1": "u1"}
     if enc not in dtypes:
         raise FuncGraspError(f"{where}: unsupported image encoding {enc!r} (expected one of {', '.join(dtypes)})")
@@ -399,7 +417,7 @@ def decode_image(msg: Any, where: str) -> np.ndarray:
     if step < w * item or len(data) < step * (h - 1) + w * item:
         raise FuncGraspError(f"{where}: image data of {len(data)} bytes is too short for {w}x{h} {enc} (step {step})")
     rows = np.frombuffer(data[: step * h].ljust(step * h, b"\0"), dtype=np.uint8).reshape(h, step)[:, : w * item]
-    img = np.ascontiguousarray(rows).view(dtypes[enc]).reshape(h, w)
+    img = np.ascontiguousarray(rows).view(dtypes[enc].replace("<", ">") if big else dtypes[enc]).reshape(h, w)
     if enc == "32FC1":
         return img.astype(np.float32)
     if enc in ("16UC1", "mono16"):
@@ -418,8 +436,13 @@ class _TfBuffer:
         if items is None:
             items = [msg]
         for tf in items:
-            parent, child = tf.parent_frame_id or "", tf.child_frame_id or ""
-            tr, rot = tf.translation, tf.rotation
+            parent = getattr(tf, "parent_frame_id", None)
+            if parent is None:  # ROS 2 geometry_msgs/TransformStamped
+                parent = _frame_id(tf)
+            child = getattr(tf, "child_frame_id", None) or ""
+            tr, rot = getattr(tf, "translation", None), getattr(tf, "rotation", None)
+            if tr is None and getattr(tf, "transform", None) is not None:
+                tr, rot = tf.transform.translation, tf.transform.rotation
             if tr is None or rot is None or not child:
                 continue
             q = [rot.x or 0.0, rot.y or 0.0, rot.z or 0.0, rot.w if rot.w is not None else 1.0]
@@ -483,6 +506,9 @@ def read_views(
     mask_topic: str | None = None,
     calibration_topic: str | None = None,
     tf_topics: Sequence[str] = ("/tf", "/tf_static"),
+    categories: Iterable[str] | None = None,
+    splits: Iterable[str] | None = None,
+    object_ids: Iterable[str] | None = None,
 ) -> Iterator[View]:
     """Yield the views of an MCAP camera recording (ours or a user's), in depth-message order.
 
@@ -496,6 +522,9 @@ def read_views(
     object_frame : the frame whose pose gives ``T_world_obj`` (None when absent).
     depth_topic, mask_topic, calibration_topic : override the topic names.
     tf_topics : topics carrying FrameTransform(s); the last one listed is treated as static.
+    categories, splits, object_ids : keep only views whose ``funcgrasp.view`` metadata matches
+        (our recordings); the images of other views are skipped undecoded. A recording without
+        that metadata yields nothing when a filter is given.
 
     Depth is RawImage 32FC1 (metres) or 16UC1/mono16 (millimetres); the mask is mono8/8UC1
     (non-zero = object). Messages are matched by header timestamp (log time where it is zero);
@@ -517,16 +546,24 @@ def read_views(
     except OSError as exc:
         raise FuncGraspError(f"{path}: cannot open ({exc.strerror})") from None
     with fh:
-        yield from _read(fh, path, depth_topic, mask_topic, calibration_topic, tuple(tf_topics), world_frame, object_frame)
+        filters = {k: set(v) for k, v in (("category", categories), ("split", splits), ("object_id", object_ids)) if v is not None}
+        yield from _read(fh, path, depth_topic, mask_topic, calibration_topic, tuple(tf_topics), world_frame, object_frame, filters)
 
 
-def _read(fh, path, depth_topic, mask_topic, calib_topic, tf_topics, world_frame, object_frame) -> Iterator[View]:
+def _read(fh, path, depth_topic, mask_topic, calib_topic, tf_topics, world_frame, object_frame, filters) -> Iterator[View]:
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap_protobuf.decoder import DecoderFactory
 
     try:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory(), _json_decoder_factory()])
+        factories = [DecoderFactory(), _json_decoder_factory()]
+        try:  # ROS 2 (cdr) recordings, e.g. the Azure Kinect ROS driver's, when mcap-ros2-support is installed
+            from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+
+            factories.append(Ros2DecoderFactory())
+        except ImportError:  # pragma: no cover
+            pass
+        reader = make_reader(fh, decoder_factories=factories)
         summary = reader.get_summary()
         if summary is None:
             raise McapError("no summary section")
@@ -568,10 +605,10 @@ def _read(fh, path, depth_topic, mask_topic, calib_topic, tf_topics, world_frame
             raise FuncGraspError(f"{path}: {calib_topic} is {cal.width}x{cal.height} but {depth_topic} is {w}x{h}")
         if mask is not None and mask.shape != depth.shape:
             raise FuncGraspError(f"{path}: {mask_topic} is {mask.shape[1]}x{mask.shape[0]} but {depth_topic} is {w}x{h}")
-        Kv = list(cal.K or [])
+        Kv = list(getattr(cal, "K", None) or getattr(cal, "k", None) or [])
         if len(Kv) != 9 or not np.isfinite(Kv).all() or Kv[0] <= 0 or Kv[4] <= 0:
             raise FuncGraspError(f"{path}: {calib_topic} has no valid K (expected 9 finite values, fx, fy > 0)")
-        frame = cal.frame_id or "camera"
+        frame = _frame_id(cal) or "camera"
         T_wc = tf.lookup(world_frame, frame, stamp)
         if T_wc is None:
             T_wc = np.eye(4)
@@ -608,9 +645,56 @@ def _read(fh, path, depth_topic, mask_topic, calib_topic, tf_topics, world_frame
                 yield v
         pending[:] = keep
 
+    decoders: dict[int, Any] = {}
+    n_depth = 0
+
+    def selected(log_time: int, msg_time: int | None = None) -> bool:
+        if not filters:
+            return True
+        meta = meta_by_time.get(log_time) or (meta_by_time.get(msg_time) if msg_time is not None else None) or {}
+        return all(meta.get(k) in allowed for k, allowed in filters.items())
+
+    def decode(schema, channel, message):
+        dec = decoders.get(channel.id)
+        if dec is None:
+            for f in factories:
+                dec = f.decoder_for(channel.message_encoding, schema)
+                if dec is not None:
+                    break
+            if dec is None:
+                raise FuncGraspError(f"{path}: cannot decode {channel.topic!r} ({channel.message_encoding}, schema {getattr(schema, 'name', None)!r})")
+            decoders[channel.id] = dec
+        return dec(message.data)
+
+    def messages():
+        if not filters:
+            yield from reader.iter_messages(topics=wanted, log_time_order=True)
+            return
+        # our recordings: read only the chunks of runs of consecutive selected views
+        times = sorted(t for t in meta_by_time if selected(t))
+        all_times = sorted(meta_by_time)
+        pos = {t: i for i, t in enumerate(all_times)}
+        runs: list[list[int]] = []
+        for t in times:
+            if runs and pos[t] == pos[runs[-1][-1]] + 1:
+                runs[-1].append(t)
+            else:
+                runs.append([t])
+        import inspect
+
+        new_api = "starting_at" in inspect.signature(reader.iter_messages).parameters  # mcap >= 1.6
+        for run in runs:
+            span = {"starting_at": run[0], "ending_at": run[-1]} if new_api else {"start_time": run[0], "end_time": run[-1] + 1}
+            yield from reader.iter_messages(topics=wanted, log_time_order=True, **span)
+
     try:
-        for schema, channel, message, msg in reader.iter_decoded_messages(topics=wanted, log_time_order=True):
+        for schema, channel, message in messages():
             topic = channel.topic
+            if topic in (depth_topic, mask_topic):
+                n_depth += topic == depth_topic
+                if not selected(int(message.log_time)):
+                    continue
+            msg = decode(schema, channel, message)
             if topic in tf_topics:
                 tf.add(msg, message.log_time, static=(topic == static_topic and len(tf_topics) > 1))
                 continue
@@ -632,7 +716,7 @@ def _read(fh, path, depth_topic, mask_topic, calib_topic, tf_topics, world_frame
         raise FuncGraspError(f"{path}: corrupt MCAP recording ({type(exc).__name__}: {str(exc)[:80]})") from None
     if pending:
         raise FuncGraspError(f"{path}: {len(pending)} depth image(s) on {depth_topic} have no {calib_topic} message")
-    if count == 0:
+    if n_depth == 0 and not filters:
         raise FuncGraspError(f"{path}: no messages on {depth_topic}")
 
 

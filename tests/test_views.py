@@ -234,3 +234,60 @@ def test_t_cam_obj_consistent():
     v = _views(1)[0]
     p_obj = np.array([[0.01, 0.02, 0.03]])
     np.testing.assert_allclose(apply(v.T_cam_obj, p_obj), apply(invert(v.T_world_cam) @ v.T_world_obj, p_obj))
+
+
+_SEP = "=" * 80
+_TIME = "int32 sec\nuint32 nanosec\n"
+_HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
+_MSGDEFS = {
+    "sensor_msgs/msg/Image": "std_msgs/Header header\nuint32 height\nuint32 width\nstring encoding\nuint8 is_bigendian\nuint32 step\nuint8[] data\n"
+    f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}",
+    "sensor_msgs/msg/CameraInfo": "std_msgs/Header header\nuint32 height\nuint32 width\nstring distortion_model\nfloat64[] d\nfloat64[9] k\n"
+    f"float64[9] r\nfloat64[12] p\n{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}",
+    "tf2_msgs/msg/TFMessage": "geometry_msgs/TransformStamped[] transforms\n"
+    f"{_SEP}\nMSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n"
+    f"{_SEP}\nMSG: std_msgs/Header\n{_HEADER}{_SEP}\nMSG: builtin_interfaces/Time\n{_TIME}"
+    f"{_SEP}\nMSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n"
+    f"{_SEP}\nMSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n{_SEP}\nMSG: geometry_msgs/Quaternion\nfloat64 x\nfloat64 y\nfloat64 z\nfloat64 w\n",
+}
+
+
+def test_ros2_recording(tmp_path):
+    """An Azure-Kinect-ROS-driver-like recording: sensor_msgs Image 16UC1, CameraInfo, /tf_static."""
+    from mcap_ros2.writer import Writer as Ros2Writer
+
+    depth = np.full((30, 40), 0.8, dtype=np.float32)
+    depth[10:20, 10:30] = 0.65
+    mm = np.round(depth * 1000).astype("<u2")
+    T_wc = look_at([0.5, 0.0, 0.5], [0.0, 0.0, 0.0])
+    q = matrix_to_quat(T_wc[:3, :3])
+    with open(tmp_path / "ros.mcap", "wb") as fh:
+        w = Ros2Writer(fh)
+        sch = {k: w.register_msgdef(k, v) for k, v in _MSGDEFS.items()}
+        hdr = {"stamp": {"sec": 7, "nanosec": 5}, "frame_id": "depth_camera_link"}
+        tf = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "world"}, "child_frame_id": "depth_camera_link",
+              "transform": {"translation": dict(zip("xyz", T_wc[:3, 3])), "rotation": dict(zip("xyzw", q))}}
+        w.write_message("/tf_static", sch["tf2_msgs/msg/TFMessage"], {"transforms": [tf]}, log_time=1)
+        info = {"header": hdr, "height": 30, "width": 40, "distortion_model": "rational_polynomial", "d": [0.0] * 8,
+                "k": [40.0, 0, 19.5, 0, 40.0, 14.5, 0, 0, 1], "r": [1.0, 0, 0, 0, 1, 0, 0, 0, 1], "p": [0.0] * 12}
+        img = {"header": hdr, "height": 30, "width": 40, "encoding": "16UC1", "is_bigendian": 0, "step": 80, "data": mm.tobytes()}
+        w.write_message("/depth/camera_info", sch["sensor_msgs/msg/CameraInfo"], info, log_time=10)
+        w.write_message("/depth/image_raw", sch["sensor_msgs/msg/Image"], img, log_time=11)
+        w.finish()
+    (v,) = read_views(tmp_path / "ros.mcap", depth_topic="/depth/image_raw", calibration_topic="/depth/camera_info")
+    assert v.mask is None and v.frame_id == "depth_camera_link" and v.log_time_ns == 11
+    assert np.abs(v.depth - depth).max() < 1e-6
+    assert v.K[0, 0] == 40.0 and v.K[1, 2] == 14.5
+    np.testing.assert_allclose(v.T_world_cam, T_wc, atol=1e-9)
+
+
+def test_filters_skip_other_views(tmp_path):
+    views = _views(3)
+    views[1].category = "bowl"
+    views[2].split = "train"
+    write_views(tmp_path / "v.mcap", views)
+    assert [v.view_id for v in read_views(tmp_path / "v.mcap", categories=["mug"])] == ["obj0/0", "obj2/0"]
+    assert [v.view_id for v in read_views(tmp_path / "v.mcap", categories=["mug"], splits={"test"})] == ["obj0/0"]
+    (v,) = read_views(tmp_path / "v.mcap", object_ids=["obj1"])
+    assert np.array_equal(v.depth, views[1].depth) and np.array_equal(v.T_world_obj, views[1].T_world_obj)
+    assert list(read_views(tmp_path / "v.mcap", categories=["bottle"])) == []

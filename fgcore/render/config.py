@@ -33,6 +33,9 @@ class NoiseConfig:
     """Probability that a mixed pixel returns nothing."""
     flying_pixels: float = 0.1
     """Probability that a surviving mixed pixel takes a depth between the two sides ('flying')."""
+    flying_max_jump: float = 0.1
+    """A would-be flying pixel across a larger jump (m) returns nothing instead, as the Azure
+    Kinect's depth engine invalidates strongly mixed pixels (no metre-long streaks)."""
     pixel_dropout: float = 0.003
     """Probability that any pixel returns nothing."""
     quantize_mm: bool = True
@@ -42,6 +45,7 @@ class NoiseConfig:
         check(self.axial_a >= 0 and self.axial_b >= 0 and self.angle_coeff >= 0, "axial_a", "noise coefficients must be >= 0")
         check(0 < self.max_incidence_deg <= 90, "max_incidence_deg", "must be in (0, 90]")
         check(self.edge_threshold > 0, "edge_threshold", "must be > 0")
+        check(self.flying_max_jump >= 0, "flying_max_jump", "must be >= 0")
         check(0 <= self.edge_width <= 5, "edge_width", "must be in [0, 5]")
         for key in ("edge_dropout", "flying_pixels", "pixel_dropout"):
             check(0.0 <= getattr(self, key) <= 1.0, key, "must be a probability in [0, 1]")

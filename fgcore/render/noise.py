@@ -7,7 +7,8 @@ Applied in this order to a ray-cast z-depth image (inf = no hit):
    (Nguyen, Izadi and Lovell 2012, "Modeling Kinect sensor noise");
 3. mixed pixels at depth discontinuities (a jump > ``edge_threshold`` to a 4-neighbour, dilated
    by ``edge_width``): each returns nothing with probability ``edge_dropout``; a surviving one
-   becomes a 'flying pixel' between the near and far side with probability ``flying_pixels``;
+   becomes a 'flying pixel' between the near and far side with probability ``flying_pixels``
+   (across a jump larger than ``flying_max_jump`` it returns nothing instead);
 4. random pixel dropout with probability ``pixel_dropout``;
 5. range limits and millimetre quantisation (as the Azure Kinect DK reports depth).
 """
@@ -17,6 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from fgcore.render.config import NoiseConfig
+
+FAR = 1e3
+"""Depth (m) standing in for 'no return' when looking for discontinuities."""
 
 
 def axial_sigma(z: np.ndarray, cos_incidence: np.ndarray, cfg: NoiseConfig) -> np.ndarray:
@@ -29,7 +33,7 @@ def axial_sigma(z: np.ndarray, cos_incidence: np.ndarray, cfg: NoiseConfig) -> n
     return s.astype(np.float32)
 
 
-def discontinuities(depth: np.ndarray, threshold: float, width: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def discontinuities(depth: np.ndarray, threshold: float, width: int = 1) -> np.ndarray:
     """Mixed-pixel band of a depth image.
 
     Parameters
@@ -40,22 +44,16 @@ def discontinuities(depth: np.ndarray, threshold: float, width: int = 1) -> tupl
 
     Returns
     -------
-    edge : (H, W) bool, pixels in the band.
-    far : (H, W) float32, the largest finite neighbouring depth (the far side), for flying pixels.
+    (H, W) bool, pixels in the band.
     """
-    d = np.where(np.isfinite(depth) & (depth > 0), depth, np.float32(1e3)).astype(np.float32)
+    d = np.where(np.isfinite(depth) & (depth > 0), depth, np.float32(FAR)).astype(np.float32, copy=False)
     edge = np.zeros(d.shape, dtype=bool)
-    far = d.copy()
-    for axis in (0, 1):
-        diff = np.abs(np.diff(d, axis=axis)) > threshold
-        lo = [slice(None)] * 2
-        hi = [slice(None)] * 2
-        lo[axis], hi[axis] = slice(0, -1), slice(1, None)
-        edge[tuple(lo)] |= diff
-        edge[tuple(hi)] |= diff
-        nb = np.maximum(d[tuple(lo)], d[tuple(hi)])
-        far[tuple(lo)] = np.maximum(far[tuple(lo)], np.where(nb < 1e3, nb, far[tuple(lo)]))
-        far[tuple(hi)] = np.maximum(far[tuple(hi)], np.where(nb < 1e3, nb, far[tuple(hi)]))
+    jump = np.abs(d[1:] - d[:-1]) > threshold
+    edge[1:] |= jump
+    edge[:-1] |= jump
+    jump = np.abs(d[:, 1:] - d[:, :-1]) > threshold
+    edge[:, 1:] |= jump
+    edge[:, :-1] |= jump
     for _ in range(max(0, width - 1)):
         grown = edge.copy()
         grown[1:] |= edge[:-1]
@@ -63,7 +61,18 @@ def discontinuities(depth: np.ndarray, threshold: float, width: int = 1) -> tupl
         grown[:, 1:] |= edge[:, :-1]
         grown[:, :-1] |= edge[:, 1:]
         edge = grown
-    return edge, far
+    return edge
+
+
+def far_side(depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """(M,) largest finite depth among each pixel and its 4-neighbours (the far side of an edge)."""
+    H, W = depth.shape
+    d = np.where(np.isfinite(depth) & (depth > 0), depth, np.float32(0.0)).astype(np.float32, copy=False)
+    out = d[rows, cols].copy()
+    for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+        r, c = np.clip(rows + dr, 0, H - 1), np.clip(cols + dc, 0, W - 1)
+        out = np.maximum(out, d[r, c])
+    return out
 
 
 def apply_noise(
@@ -89,7 +98,7 @@ def apply_noise(
     keep = hit & (cos >= np.float32(np.cos(np.deg2rad(cfg.max_incidence_deg))))
     zf = np.where(hit, z, np.float32(0.0))
     noisy = zf + axial_sigma(zf, cos, cfg) * rng.standard_normal((H, W), dtype=np.float32)
-    edge, far = discontinuities(z, cfg.edge_threshold, cfg.edge_width)
+    edge = discontinuities(z, cfg.edge_threshold, cfg.edge_width)
     ev, eu = np.nonzero(edge & hit)  # sparse draws: only mixed pixels need them
     u = rng.random(len(ev), dtype=np.float32)
     drop = u < cfg.edge_dropout
@@ -97,13 +106,16 @@ def apply_noise(
     fly = ~drop & (u < cfg.edge_dropout + (1 - cfg.edge_dropout) * cfg.flying_pixels)
     fv, fu = ev[fly], eu[fly]
     mix = rng.random(len(fv), dtype=np.float32)
-    f_far = far[fv, fu]
-    ok = f_far < 1e3
-    noisy[fv[ok], fu[ok]] = zf[fv[ok], fu[ok]] + mix[ok] * (f_far[ok] - zf[fv[ok], fu[ok]])
-    n_drop = rng.binomial(H * W, cfg.pixel_dropout)
-    if n_drop:
-        idx = rng.choice(H * W, size=n_drop, replace=False) if n_drop < H * W else np.arange(H * W)
-        keep.reshape(-1)[idx] = False
+    f_far = far_side(z, fv, fu)
+    near = zf[fv, fu]
+    ok = (f_far > 0) & (f_far - near <= cfg.flying_max_jump)
+    noisy[fv[ok], fu[ok]] = near[ok] + mix[ok] * (f_far[ok] - near[ok])
+    keep[fv[~ok & (f_far - near > cfg.flying_max_jump)], fu[~ok & (f_far - near > cfg.flying_max_jump)]] = False
+    if cfg.pixel_dropout >= 0.05:  # dense: one draw per pixel
+        keep &= rng.random((H, W), dtype=np.float32) >= cfg.pixel_dropout
+    elif cfg.pixel_dropout > 0:  # sparse: a binomial count of uniformly placed pixels (repeats allowed)
+        n_drop = rng.binomial(H * W, cfg.pixel_dropout)
+        keep.reshape(-1)[rng.integers(0, H * W, size=n_drop)] = False
     if cfg.quantize_mm:
         noisy = np.round(noisy * np.float32(1000.0)) / np.float32(1000.0)
     keep &= (noisy >= min_range) & (noisy <= max_range) & (noisy > 0)

@@ -80,6 +80,12 @@ class ObjectRaycaster:
         return t, np.where(np.isfinite(t), cos, 0.0).astype(np.float32)
 
 
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) points in the mesh frame -> (N,) float32 unsigned distance to the surface (m)."""
+        q = self._o3d.core.Tensor(np.asarray(points, dtype=np.float32).reshape(-1, 3))
+        return self.scene.compute_distance(q, nthreads=self.nthreads).numpy()
+
+
 def pixel_directions(K: np.ndarray, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
     """Camera-frame ray directions (x_u, y_v, 1) through pixel centres: (W,) x_u and (H,) y_v."""
     K = np.asarray(K, dtype=np.float64)
@@ -103,31 +109,51 @@ def project_box(bounds: np.ndarray, T_cam_obj: np.ndarray, K: np.ndarray, width:
     return u0, u1, v0, v1
 
 
+def _affine(R: np.ndarray, row: int, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World component ``row`` of the ray direction R @ (x, y, 1) as (1, W) and (H, 1) parts."""
+    return (R[row, 0] * x)[None, :], (R[row, 1] * y + R[row, 2])[:, None]
+
+
 def _planes(xu: np.ndarray, yv: np.ndarray, T_world_cam: np.ndarray, table: Table | None) -> tuple[np.ndarray, np.ndarray]:
-    """z-depth (H, W) float32 of the first table/floor hit (inf: none) and its |cos| incidence."""
+    """z-depth (H, W) float32 of the first table/floor hit (inf: none) and its |cos| incidence.
+
+    With the ray direction D = R (x, y, 1) affine in the image coordinates (x, y), "the ray
+    goes down and meets z = 0 inside [x0, x1] x [y0, y1]" is five affine half-plane tests
+    (for D_z < 0: x0 <= C_x - C_z D_x / D_z  <=>  (x0 - C_x) D_z + C_z D_x >= 0, ...), so the
+    table mask costs a few broadcast sums; depth is t = (z_plane - C_z) / D_z.
+    """
     H, W = len(yv), len(xu)
-    depth = np.full((H, W), np.inf, dtype=np.float32)
-    cos = np.zeros((H, W), dtype=np.float32)
     if table is None:
-        return depth, cos
-    R, C = T_world_cam[:3, :3].astype(np.float32), T_world_cam[:3, 3].astype(np.float32)
-    x = xu.astype(np.float32)[None, :]
-    y = yv.astype(np.float32)[:, None]
-    Dz = R[2, 0] * x + (R[2, 1] * y + R[2, 2])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = np.float32(1.0) / Dz
-        t_top = -C[2] * inv
-        # hit point on z = 0, only where the ray goes down
-        hx = C[0] + t_top * (R[0, 0] * x + (R[0, 1] * y + R[0, 2]))
-        hy = C[1] + t_top * (R[1, 0] * x + (R[1, 1] * y + R[1, 2]))
-        on = (t_top > 0) & (hx >= table.x0) & (hx <= table.x1) & (hy >= table.y0) & (hy <= table.y1)
-        depth = np.where(on, t_top, np.float32(np.inf))
-        if table.floor_z is not None:
-            t_floor = (np.float32(table.floor_z) - C[2]) * inv
-            depth = np.where(~on & (t_floor > 0), t_floor, depth)
-        hit = np.isfinite(depth)
-        cos = np.where(hit, np.abs(Dz) / np.sqrt(x * x + (y * y + np.float32(1.0))), np.float32(0.0))
-    return depth, cos
+        return np.full((H, W), np.inf, dtype=np.float32), np.zeros((H, W), dtype=np.float32)
+    R = T_world_cam[:3, :3].astype(np.float64)
+    C = T_world_cam[:3, 3].astype(np.float64)
+    x, y = xu.astype(np.float64), yv.astype(np.float64)
+    (zx, zy), (xx, xy), (yx, yy) = _affine(R, 2, x, y), _affine(R, 0, x, y), _affine(R, 1, x, y)
+    f32 = np.float32
+    Dz = (zx.astype(f32) + zy.astype(f32))
+    down = Dz < 0
+    on = down
+    if C[2] > 0:
+        # hit x = C_x - C_z D_x / D_z; with D_z < 0:  x >= x0 <=> C_z D_x - (C_x - x0) D_z >= 0
+        # and x <= x1 <=> -C_z D_x - (x1 - C_x) D_z >= 0 (the same for y)
+        for sgn, (px, py), c in ((1.0, (xx, xy), C[0] - table.x0), (-1.0, (xx, xy), table.x1 - C[0]),
+                                 (1.0, (yx, yy), C[1] - table.y0), (-1.0, (yx, yy), table.y1 - C[1])):
+            a = sgn * C[2] * px - c * zx
+            b = sgn * C[2] * py - c * zy
+            on = on & ((a.astype(f32) + b.astype(f32)) >= 0)
+    else:
+        on = np.zeros((H, W), dtype=bool)
+    with np.errstate(divide="ignore"):
+        inv = f32(1.0) / Dz
+    top = f32(-C[2])
+    if table.floor_z is not None:
+        floor = f32(table.floor_z - C[2])
+        depth = np.where(on, top * inv, np.where(down, floor * inv, f32(np.inf)))
+    else:
+        depth = np.where(on, top * inv, f32(np.inf))
+    norm = np.sqrt((x * x)[None, :].astype(f32) + (y * y + 1.0)[:, None].astype(f32))
+    cos = np.where(np.isfinite(depth), np.abs(Dz) / norm, f32(0.0))
+    return depth.astype(np.float32, copy=False), cos.astype(np.float32, copy=False)
 
 
 def raycast_view(

@@ -66,6 +66,15 @@ def sample_view(raycaster: ObjectRaycaster, cfg: RenderConfig, rng: np.random.Ge
     )
 
 
+def cloud_errors(raycaster: ObjectRaycaster, view: View, max_points: int = 1000) -> np.ndarray:
+    """(M,) float32 distances (m) of a view's partial cloud to the true surface (needs T_world_obj),
+    on at most ``max_points`` evenly strided points of the cloud."""
+    pts = view.partial_cloud("object")
+    if len(pts) > max_points:
+        pts = pts[np.linspace(0, len(pts) - 1, max_points).astype(int)]
+    return raycaster.distance(pts) if len(pts) else np.zeros(0, dtype=np.float32)
+
+
 def render_object_views(
     mesh,
     n_views: int,
@@ -76,11 +85,13 @@ def render_object_views(
     category: str | None = None,
     split: str | None = None,
     nthreads: int = 0,
+    errors: list[np.ndarray] | None = None,
 ) -> list[View]:
     """``n_views`` single views of ``mesh`` (metric canonical frame, z up) on a table.
 
     Returns Views with ``view_id = "<object_id>/<k>"``, ground-truth ``T_world_obj`` and the
-    metadata given; ``log_time_ns`` is left 0 for the writer to assign.
+    metadata given; ``log_time_ns`` is left 0 for the writer to assign. If ``errors`` is a list,
+    each view's ``cloud_errors`` are appended to it.
     """
     rc = ObjectRaycaster(mesh, nthreads=nthreads)
     views = []
@@ -99,4 +110,6 @@ def render_object_views(
                 split=split,
             )
         )
+        if errors is not None:
+            errors.append(cloud_errors(rc, views[-1]))
     return views

@@ -50,33 +50,46 @@ def n_views(row: dict[str, Any], cfg: RenderConfig) -> int:
     return cfg.test_views_per_object if row.get("split") == "test" else cfg.views_per_object
 
 
-def _render_row(job: tuple[dict[str, Any], BaseConfig, RenderConfig, str]) -> list[View]:
+def cloud_stats(err: np.ndarray) -> dict[str, float]:
+    """Partial-cloud accuracy of one view from its (N,) point-to-surface distances (m)."""
+    if len(err) == 0:
+        return {"median_mm": float("nan"), "p95_mm": float("nan"), "outliers_1cm": float("nan")}
+    return {
+        "median_mm": float(np.median(err) * 1000),
+        "p95_mm": float(np.percentile(err, 95) * 1000),
+        "outliers_1cm": float(np.mean(err > 0.01)),
+    }
+
+
+def _render_row(job: tuple[dict[str, Any], BaseConfig, RenderConfig, str]) -> tuple[list[View], list[dict[str, float]]]:
     from fgcore.dataset.objects import load_mesh
     from fgcore.render.render import render_object_views
 
     row, base, cfg, root = job
     mesh = load_mesh(row, root=root)
-    return render_object_views(
+    errors: list[np.ndarray] = []
+    views = render_object_views(
         mesh, n_views(row, cfg), cfg, rng(base, "render", row["object_id"]),
-        object_id=row["object_id"], category=row["category"], split=row.get("split"), nthreads=1,
+        object_id=row["object_id"], category=row["category"], split=row.get("split"), nthreads=1, errors=errors,
     )
+    return views, [cloud_stats(e) for e in errors]
 
 
-def render_rows(rows: list[dict[str, Any]], base: BaseConfig, cfg: RenderConfig, root: str | Path = ".", workers: int = 1) -> Iterator[View]:
-    """Views of all ``rows`` in row order, rendered by ``workers`` processes (forked)."""
+def render_rows(rows: list[dict[str, Any]], base: BaseConfig, cfg: RenderConfig, root: str | Path = ".", workers: int = 1) -> Iterator[tuple[View, dict[str, float]]]:
+    """(view, partial-cloud accuracy) of all ``rows`` in row order, by ``workers`` forked processes."""
     from tqdm import tqdm
 
     jobs = [(row, base, cfg, str(root)) for row in rows]
     bar = tqdm(total=len(jobs), desc="render", unit="obj", disable=None)
     if workers <= 1 or len(jobs) <= 1:
         for job in jobs:
-            yield from _render_row(job)
+            yield from zip(*_render_row(job))
             bar.update()
     else:
         ctx = multiprocessing.get_context("fork")
         with ctx.Pool(workers) as pool:
-            for views in pool.imap(_render_row, jobs, chunksize=1):
-                yield from views
+            for views, stats in pool.imap(_render_row, jobs, chunksize=1):
+                yield from zip(views, stats)
                 bar.update()
     bar.close()
 
@@ -94,12 +107,18 @@ def sheet_objects(rows: list[dict[str, Any]], n: int) -> list[str]:
     return out[:n]
 
 
-def summary(index: list[dict[str, Any]]) -> dict[str, Any]:
-    """Deterministic counts: views per split and category, mask pixels and valid-depth fraction."""
+def summary(index: list[dict[str, Any]], accuracy: list[dict[str, float]] | None = None) -> dict[str, Any]:
+    """Deterministic counts: views per split and category, mask pixels, valid-depth fraction and,
+    with ``accuracy`` (one ``cloud_stats`` per view), the partial clouds' distance to the true
+    surface: median over views of the per-view median and 95th percentile (mm), and the mean
+    fraction of points more than 1 cm off."""
     out: dict[str, Any] = {"n_views": len(index), "n_objects": len({r["object_id"] for r in index})}
     groups: dict[str, list[dict[str, Any]]] = {}
-    for r in index:
+    accs: dict[str, list[dict[str, float]]] = {}
+    for i, r in enumerate(index):
         groups.setdefault(f"{r['category']}/{r['split']}", []).append(r)
+        if accuracy is not None:
+            accs.setdefault(f"{r['category']}/{r['split']}", []).append(accuracy[i])
     for key, rs in sorted(groups.items()):
         m = np.array([r["n_mask_pixels"] for r in rs], dtype=np.float64)
         v = np.array([r["n_valid_mask_pixels"] for r in rs], dtype=np.float64)
@@ -109,6 +128,11 @@ def summary(index: list[dict[str, Any]]) -> dict[str, Any]:
             "mask_pixels_min": int(m.min()),
             "valid_depth_in_mask": float(v.sum() / max(m.sum(), 1)),
         }
+        if key in accs:
+            a = accs[key]
+            out[key]["cloud_error_median_mm"] = float(np.nanmedian([x["median_mm"] for x in a]))
+            out[key]["cloud_error_p95_mm"] = float(np.nanmedian([x["p95_mm"] for x in a]))
+            out[key]["cloud_outliers_1cm"] = float(np.nanmean([x["outliers_1cm"] for x in a]))
     return out
 
 
@@ -124,13 +148,15 @@ def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artif
         raise FuncGraspError(f"{objects_path}: no accepted objects of categories {', '.join(base.categories)}")
     log.info("rendering %d objects (%d views)", len(rows), sum(n_views(r, cfg) for r in rows))
     index: list[dict[str, Any]] = []
+    accuracy: list[dict[str, float]] = []
     wanted = set(sheet_objects(rows, cfg.contact_sheet_views))
     sheet: list[View] = []
 
     def stream() -> Iterator[View]:
-        for k, view in enumerate(render_rows(rows, base, cfg, root, workers=base.threads)):
+        for k, (view, acc) in enumerate(render_rows(rows, base, cfg, root, workers=base.threads)):
             view.log_time_ns = k * VIEW_PERIOD_NS
             index.append(index_row(view, k))
+            accuracy.append(acc)
             if view.object_id in wanted and view.view_id.endswith("/0"):
                 sheet.append(view)
             yield view
@@ -143,8 +169,9 @@ def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artif
             [v.depth for v in sheet],
             [v.mask for v in sheet],
             [f"{v.view_id} ({v.split})" for v in sheet],
-            ncols=4,
+            ncols=6,
+            crops=True,
         )
-        stats = summary(index)
+        stats = summary(index, accuracy)
         write_json(stats, tmp / "metrics.json")
     return stats

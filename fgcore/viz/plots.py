@@ -171,6 +171,19 @@ def save_points(
     return save_figure(fig, path)
 
 
+def mask_crop(mask: np.ndarray, margin: float = 0.3, min_size: int = 24) -> tuple[slice, slice]:
+    """(rows, cols) slices of the mask's bounding box grown by ``margin`` (whole image if empty)."""
+    v, u = np.nonzero(mask)
+    h, w = mask.shape
+    if len(v) == 0:
+        return slice(0, h), slice(0, w)
+    cv, cu = 0.5 * (v.min() + v.max()), 0.5 * (u.min() + u.max())
+    half = 0.5 * max(v.max() - v.min(), u.max() - u.min(), min_size) * (1 + 2 * margin)
+    r0, r1 = int(max(0, np.floor(cv - half))), int(min(h, np.ceil(cv + half) + 1))
+    c0, c1 = int(max(0, np.floor(cu - half))), int(min(w, np.ceil(cu + half) + 1))
+    return slice(r0, r1), slice(c0, c1)
+
+
 def save_contact_sheet(
     path: str | Path,
     depths: Sequence[np.ndarray],
@@ -180,6 +193,7 @@ def save_contact_sheet(
     ncols: int = 4,
     vmax: float | None = None,
     tile: float = 3.0,
+    crops: bool = False,
 ) -> Path:
     """PNG grid of depth images (turbo colour map, no-return pixels black), mask outlined in white.
 
@@ -187,33 +201,49 @@ def save_contact_sheet(
     ----------
     depths : (H, W) float32 metres each.
     masks : (H, W) bool each, or None; drawn as a white contour.
-    titles : one per tile.
-    vmax : colour scale top (m); default the 99th percentile of valid depth across tiles.
+    titles : one per image.
+    vmax : colour scale top (m) of full frames; default the 99th percentile of valid depth.
+    crops : add, after each full frame, a tile cropped around its mask with its own colour scale
+        (``ncols`` then counts tiles, so use an even number).
     """
     n = len(depths)
     if n == 0:
         raise ValueError("save_contact_sheet: no images")
-    ncols = max(1, min(ncols, n))
-    nrows = int(np.ceil(n / ncols))
+    tiles: list[tuple[np.ndarray, np.ndarray | None, str | None, float | None, float | None]] = []
     valid = [d[np.isfinite(d) & (d > 0)] for d in depths]
     allv = np.concatenate(valid) if any(len(v) for v in valid) else np.ones(1)
-    vmin = float(np.percentile(allv, 1))
-    vmax = float(np.percentile(allv, 99)) if vmax is None else float(vmax)
+    lo = float(np.percentile(allv, 1))
+    hi = float(np.percentile(allv, 99)) if vmax is None else float(vmax)
+    for i in range(n):
+        m = None if masks is None else masks[i]
+        t = None if titles is None else titles[i]
+        tiles.append((depths[i], m, t, lo, hi))
+        if crops and m is not None:
+            rs, cs = mask_crop(m)
+            dc, mc = depths[i][rs, cs], m[rs, cs]
+            vals = dc[mc & np.isfinite(dc) & (dc > 0)]
+            clo, chi = (float(vals.min()) - 0.01, float(vals.max()) + 0.01) if len(vals) else (lo, hi)
+            tiles.append((dc, mc, f"crop {clo:.2f}-{chi:.2f} m", clo, chi))
+    nt = len(tiles)
+    ncols = max(1, min(ncols, nt))
+    nrows = int(np.ceil(nt / ncols))
     h, w = depths[0].shape
     fig, axes = plt.subplots(nrows, ncols, figsize=(tile * ncols, tile * nrows * h / w + 0.3 * nrows), squeeze=False)
     cmap = plt.get_cmap("turbo").with_extremes(bad="black")
     for i, ax in enumerate(axes.reshape(-1)):
         ax.set_axis_off()
-        if i >= n:
+        if i >= nt:
             continue
-        d = np.where(np.isfinite(depths[i]) & (depths[i] > 0), depths[i], np.nan)
-        ax.imshow(d, cmap=cmap, vmin=vmin, vmax=vmax, interpolation="nearest")
-        m = None if masks is None else masks[i]
+        d, m, t, vlo, vhi = tiles[i]
+        img = np.where(np.isfinite(d) & (d > 0), d, np.nan)
+        ax.imshow(img, cmap=cmap, vmin=vlo, vmax=vhi, interpolation="nearest")
         if m is not None and m.any() and not m.all():
             ax.contour(m.astype(float), levels=[0.5], colors="white", linewidths=0.6)
-        if titles is not None:
-            ax.set_title(titles[i], fontsize=7)
-    fig.tight_layout()
+        if t:
+            ax.set_title(t, fontsize=7)
+    # fixed margins: tight_layout costs seconds with many image axes
+    fig_h = tile * nrows * h / w + 0.3 * nrows
+    fig.subplots_adjust(left=0.005, right=0.995, bottom=0.005, top=1 - 0.25 / fig_h, wspace=0.04, hspace=0.3 / (tile * h / w))
     return save_figure(fig, path)
 
 

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from fgcore.render.config import NoiseConfig
-from fgcore.render.noise import apply_noise, axial_sigma, discontinuities
+from fgcore.render.noise import apply_noise, axial_sigma, discontinuities, far_side
 
 H, W = 120, 160
 
@@ -34,7 +34,7 @@ def test_noise_seeded_and_bounded():
     b = apply_noise(d, c, cfg, np.random.default_rng(1))
     e = apply_noise(d, c, cfg, np.random.default_rng(2))
     assert np.array_equal(a, b) and not np.array_equal(a, e)
-    edge, _ = discontinuities(d, cfg.edge_threshold, cfg.edge_width)
+    edge = discontinuities(d, cfg.edge_threshold, cfg.edge_width)
     kept = (a > 0) & ~edge
     sigma = axial_sigma(d, c, cfg)
     assert (np.abs(a - d)[kept] <= 6 * sigma[kept] + 0.0005).all()
@@ -62,7 +62,7 @@ def test_dropout_rates():
     d, c = _step()
     cfg = NoiseConfig(pixel_dropout=0.05, edge_dropout=1.0, flying_pixels=0.0)
     out = apply_noise(d, c, cfg, np.random.default_rng(4))
-    edge, _ = discontinuities(d, cfg.edge_threshold, cfg.edge_width)
+    edge = discontinuities(d, cfg.edge_threshold, cfg.edge_width)
     assert edge.sum() == 2 * H  # one column each side of the step
     assert (out[edge] == 0).all()  # edge_dropout = 1 removes every mixed pixel
     rate = (out[~edge] == 0).mean()
@@ -73,11 +73,13 @@ def test_dropout_rates():
 
 def test_edge_band_width():
     d, _ = _step()
-    e1, far = discontinuities(d, 0.02, 1)
-    e2, _ = discontinuities(d, 0.02, 2)
+    e1 = discontinuities(d, 0.02, 1)
+    e2 = discontinuities(d, 0.02, 2)
     assert e2.sum() == 2 * e1.sum()
-    assert np.allclose(far[:, W // 2 - 1], 0.9)  # the near side's far neighbour
-    assert not discontinuities(d, 0.5, 1)[0].any()  # a 0.3 m step below the threshold
+    rows = np.arange(H)
+    assert np.allclose(far_side(d, rows, np.full(H, W // 2 - 1)), 0.9)  # the near side's far neighbour
+    assert np.allclose(far_side(d, rows, np.full(H, W // 2)), 0.9)
+    assert not discontinuities(d, 0.5, 1).any()  # a 0.3 m step below the threshold
 
 
 def test_config_validation():
@@ -94,3 +96,17 @@ def test_config_validation():
     with pytest.raises(ConfigError, match="render.distance_range"):
         from_dict(RenderConfig, {"distance_range": [1.0, 0.5]}, "render")
     assert dataclasses.replace(NoiseConfig(), enabled=False).enabled is False
+
+
+def test_flying_pixels_only_across_small_jumps():
+    cfg = NoiseConfig(edge_dropout=0.0, flying_pixels=1.0, axial_a=0.0, axial_b=0.0, angle_coeff=0.0, pixel_dropout=0.0, quantize_mm=False)
+    small, c = _step(0.60, 0.65)
+    out = apply_noise(small, c, cfg, np.random.default_rng(5))
+    band = discontinuities(small, cfg.edge_threshold, cfg.edge_width)
+    near_band = band & (small < 0.62)
+    assert (out[near_band] > 0.60).mean() > 0.9 and (out[near_band] <= 0.65).all()  # flown towards the far side
+    assert np.array_equal(out[~near_band], small[~near_band])
+    big, c = _step(0.60, 0.90)
+    out = apply_noise(big, c, cfg, np.random.default_rng(5))
+    near_band = discontinuities(big, cfg.edge_threshold, cfg.edge_width) & (big < 0.62)
+    assert (out[near_band] == 0).all()  # a 0.3 m jump: no streak, no return

@@ -85,7 +85,11 @@ def test_render_stage_outputs_and_consistency(tmp_path):
 def test_render_noise_off_exact(tmp_path):
     meshes = _objects(tmp_path)
     cfg = dataclasses.replace(CFG, noise=NoiseConfig(enabled=False))
-    _run(tmp_path, tmp_path / "out", cfg)
+    stats = _run(tmp_path, tmp_path / "out", cfg)
+    # exact depth back-projects onto the true surface (float32 rounding only)
+    assert stats["mug/train"]["cloud_error_p95_mm"] < 0.05 and stats["mug/train"]["cloud_outliers_1cm"] == 0
+    noisy = _run(tmp_path, tmp_path / "noisy")
+    assert 0.3 < noisy["mug/train"]["cloud_error_median_mm"] < 3.0
     for v in read_views(tmp_path / "out" / "views.mcap"):
         x0, x1, y0, y1 = -10, 10, -10, 10  # the table rectangle is random; compare on the object
         exact, mask = render_depth(meshes[v.object_id], v.K, v.width, v.height, v.T_world_cam, v.T_world_obj, table=Table(x0, x1, y0, y1, None), min_range=CFG.min_range, max_range=CFG.max_range)
