@@ -1,0 +1,49 @@
+# Tiny overrides of params.yaml for the end-to-end test (tests/test_e2e.py): the whole DAG on a
+# few objects and a few iterations. Deep-merged over params.yaml; not a profile for results.
+base:
+  categories: [mug]
+augment:
+  n_base: {mug: 3, bowl: 2, bottle: 2}
+  test_fraction: 0.34
+render:
+  views_per_object: 2
+  test_views_per_object: 1
+annotate_source:
+  n_grasps: 200
+train_pose:
+  iterations: 30
+  synth: {views_per_object: 1}
+train_completion:
+  iterations: 10
+  max_views: 24
+  synth: {views_per_object: 1}
+infer_geometry:
+  n_eval_points: 2000
+  n_iou_points: 5000
+  figure_views: 1
+fit_primitives:
+  n_spheres: 32
+  iterations: 30
+  test_iterations: 10
+  n_near: 1500
+  n_uniform: 500
+  label_points: 1024
+  plot_instances: 2
+train_segmentation:
+  iterations: 10
+  n_points: 512
+  eval_every: 5
+  log_every: 5
+fit_source:
+  targets: {n_surface: 3000}
+  fit: {iterations: 20}
+  infer: {n_points: 1000}
+  sim_grasps: 20
+transfer:
+  max_targets: 1
+  max_per_primitive: 2
+  fit: {iterations: 5}
+  targets: {n_surface: 2000}
+  infer: {n_points: 1000}
+evaluate:
+  max_scored: 8
