@@ -119,20 +119,46 @@ class GridField:
 
     @classmethod
     def from_mesh(cls, mesh, resolution: int = 64, padding: float = 0.1, feature_dim: int = 16) -> "GridField":
-        """Voxelise a watertight-ish mesh: inside test on a grid, smoothed by a signed distance
-        transform (occupancy = sigmoid(-sdf / (0.5 voxel))); zero features of ``feature_dim``."""
-        from scipy import ndimage
-
+        """Voxelise a watertight-ish mesh (``mesh_occupancy_grid`` on the padded bounds); zero features."""
         lo, hi = mesh.bounds
         pad = padding * (hi - lo).max()
         lo, hi = lo - pad, hi + pad
-        axes = [np.linspace(lo[i], hi[i], resolution) for i in range(3)]
-        g = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        inside = mesh.contains(g).reshape((resolution,) * 3)
-        vox = (hi - lo) / (resolution - 1)
-        d_out = ndimage.distance_transform_edt(~inside, sampling=vox)
-        d_in = ndimage.distance_transform_edt(inside, sampling=vox)
-        sdf = np.where(inside, 0.5 * vox.min() - d_in, d_out - 0.5 * vox.min())
-        occ = 1.0 / (1.0 + np.exp(sdf / (0.5 * vox.min())))
+        occ = mesh_occupancy_grid(mesh, lo, hi, resolution, centres=False)
         feat = np.zeros((feature_dim,) + occ.shape, np.float32)
         return cls(occ, feat, lo, hi)
+
+
+def mesh_occupancy_grid(mesh, lo: np.ndarray, hi: np.ndarray, resolution: int, centres: bool) -> np.ndarray:
+    """(R, R, R) smoothed occupancy of ``mesh`` on a grid over [lo, hi], indexed [x, y, z].
+
+    Inside test at the grid points, then a signed distance transform: occupancy =
+    sigmoid(-sdf / (0.5 voxel)), so 0.5 lies on the surface to about half a voxel.
+    ``centres``: points at voxel centres (grid_sample align_corners=False) instead of corners.
+    """
+    from scipy import ndimage
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    if centres:
+        axes = [lo[i] + (np.arange(resolution) + 0.5) * (hi[i] - lo[i]) / resolution for i in range(3)]
+    else:
+        axes = [np.linspace(lo[i], hi[i], resolution) for i in range(3)]
+    g = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    inside = mesh.contains(g).reshape((resolution,) * 3)
+    vox = np.array([a[1] - a[0] for a in axes])
+    d_out = ndimage.distance_transform_edt(~inside, sampling=vox)
+    d_in = ndimage.distance_transform_edt(inside, sampling=vox)
+    h = 0.5 * vox.min()
+    sdf = np.where(inside, h - d_in, d_out - h)
+    return (1.0 / (1.0 + np.exp(np.clip(sdf / h, -50, 50)))).astype(np.float32)
+
+
+def mesh_shape_field(mesh, resolution: int = 64, feature_dim: int = 16):
+    """A ``fgcore.geometry.field.ShapeField`` of a known mesh without the completion network:
+    voxelised occupancy over the normalised cube, zero features (the ``geometry: mesh`` ablation;
+    it saves / loads like any ShapeField, so transfer can use it)."""
+    from fgcore.geometry.field import ShapeField
+
+    s = float(np.linalg.norm(mesh.extents))
+    occ = mesh_occupancy_grid(mesh, np.full(3, -0.5 * s), np.full(3, 0.5 * s), resolution, centres=True)
+    feat = np.zeros((feature_dim,) + occ.shape, np.float32)
+    return ShapeField(occ, feat, s, np.eye(4), T_cam_obj_true=np.eye(4), scale_true=s)

@@ -38,11 +38,13 @@ class InferConfig:
     width_bisect: int = 8
     """Bisection steps of the width search."""
     pregrasp_margin: float = 0.01
-    """The collision check uses the opening width + 2 * margin (the approach pose), clamped to the maximum."""
+    """The collision check uses the opening width + margin (the approach pose, as the simulator's
+    ``sim.pre_open_margin``), clamped to the maximum (m)."""
     collision_spacing: float = 0.008
     """Spacing of the gripper box surface points (m)."""
-    collision_level: float = 0.5
-    """A gripper point collides where occupancy exceeds this."""
+    collision_level: float = 0.4
+    """A gripper point collides where occupancy exceeds this (below 0.5: a safety margin of
+    about a third of a voxel for grid fields)."""
     table_clearance: float = 0.0
     """Gripper points must stay this far above the table plane (m)."""
 
@@ -62,34 +64,71 @@ def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> t
     return np.asarray(pts, np.float32), np.asarray(mesh.face_normals[face], np.float32)
 
 
-def gripper_collisions(T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table_z: float | None, cfg: InferConfig) -> tuple[np.ndarray, np.ndarray]:
+def gripper_points(spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Box-model surface points at opening 0 and their finger side: (M, 3) points, (M,) side.
+
+    side is 0 for the hand body, -1 / +1 for the left / right finger, so the points at opening w
+    are ``points + side * w / 2 * e_x`` (the finger boxes translate with the opening).
+    """
+    p0 = gripper.box_surface_points(0.0, spacing)
+    p1 = gripper.box_surface_points(gripper.MAX_WIDTH, spacing)
+    side = np.round((p1[:, 0] - p0[:, 0]) / (0.5 * gripper.MAX_WIDTH)).astype(np.float64)
+    return p0, side
+
+
+def gripper_collisions(
+    T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table_z: float | None, cfg: InferConfig, chunk: int = 256,
+    bounds: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Fast collision test of the gripper box model against occupancy and the table plane.
 
     Parameters
     ----------
     T_obj_gripper : (N, 4, 4) poses; width : (N,) closing widths (m); the check uses the
-    pre-grasp opening min(width + 2 margin, MAX_WIDTH), quantised to 1 mm.
+    pre-grasp opening min(width + margin, MAX_WIDTH).
     table_z : table plane height in the object frame (None: no table).
+    bounds : (2, 3) box outside which occupancy is known to be 0 (e.g. the mesh bounds): points
+        outside it are not queried (same answer, much faster).
 
     Returns
     -------
-    hit_object, hit_table : (N,) bool.
+    hit_object, hit_table : (N,) bool (a grasp under the table is not also tested on the object).
     """
-    T = np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4)
-    w_open = np.minimum(np.asarray(width, np.float64) + 2 * cfg.pregrasp_margin, gripper.MAX_WIDTH)
-    bins = np.round(w_open * 1000).astype(int)
+    T = torch.tensor(np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)
+    w_open = np.minimum(np.asarray(width, np.float64).reshape(-1) + cfg.pregrasp_margin, gripper.MAX_WIDTH)
+    p0, side = gripper_points(cfg.collision_spacing)
+    P0 = torch.as_tensor(p0, dtype=torch.float32)
+    S = torch.as_tensor(side, dtype=torch.float32)
+    half = torch.as_tensor(0.5 * w_open, dtype=torch.float32)
     hit_obj = np.zeros(len(T), bool)
     hit_tab = np.zeros(len(T), bool)
+    lo = hi = None
+    if bounds is not None:
+        lo, hi = (torch.as_tensor(np.asarray(bounds, np.float64)[i], dtype=torch.float32) for i in (0, 1))
     with torch.no_grad():
-        for wb in np.unique(bins):
-            idx = np.nonzero(bins == wb)[0]
-            pts = gripper.box_surface_points(wb / 1000.0, cfg.collision_spacing)  # (M, 3)
-            world = np.einsum("nij,mj->nmi", T[idx, :3, :3], pts) + T[idx, None, :3, 3]  # (n, M, 3)
-            occ = occupancy_fn(torch.as_tensor(world.reshape(-1, 3), dtype=torch.float32)).reshape(len(idx), -1)
-            hit_obj[idx] = (occ > cfg.collision_level).any(dim=1).numpy()
-            if table_z is not None:
-                hit_tab[idx] = (world[..., 2] < table_z + cfg.table_clearance).any(axis=1)
+        for s in range(0, len(T), chunk):
+            R, t = T[s : s + chunk, :3, :3], T[s : s + chunk, :3, 3]
+            world = torch.einsum("nij,mj->nmi", R, P0) + t[:, None, :]
+            world = world + S[None, :, None] * (half[s : s + chunk, None] * R[:, :, 0])[:, None, :]
+            tab = (world[..., 2] < table_z + cfg.table_clearance).any(dim=1) if table_z is not None else torch.zeros(len(R), dtype=torch.bool)
+            hit_tab[s : s + chunk] = tab.numpy()
+            todo = torch.nonzero(~tab)[:, 0]
+            if len(todo):
+                q = world[todo].reshape(-1, 3)
+                gi = torch.arange(len(todo)).repeat_interleave(world.shape[1])
+                if lo is not None:
+                    near = ((q >= lo) & (q <= hi)).all(dim=1)
+                    q, gi = q[near], gi[near]
+                hit = torch.zeros(len(todo), dtype=torch.bool)
+                if len(q):
+                    hit[gi[occupancy_fn(q) > cfg.collision_level]] = True
+                hit_obj[s + todo.numpy()] = hit.numpy()
     return hit_obj, hit_tab
+
+
+def _padded_bounds(mesh: trimesh.Trimesh, pad: float = 0.01) -> np.ndarray:
+    """(2, 3) mesh bounds grown by ``pad`` (m): a completed occupancy beyond them is ~0."""
+    return np.asarray(mesh.bounds, np.float64) + np.array([[-pad], [pad]])
 
 
 def infer_grasps(
@@ -127,7 +166,7 @@ def infer_grasps(
     kp, ka, kb = p[keep].numpy(), out.approach[keep].numpy(), out.baseline[keep].numpy()
     f = found.numpy()
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
-    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table_z, cfg)
+    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table_z, cfg, bounds=_padded_bounds(mesh))
     ok = ~(hit_obj | hit_tab)
     t3 = time.perf_counter()
     T, width = T[ok], w.numpy()[f][ok].astype(np.float64)
@@ -145,8 +184,8 @@ def infer_grasps(
         "n_points": int(cfg.n_points),
         "n_valid": int(keep.sum()),
         "n_width_not_found": int((~found).sum()),
+        "n_collision_table": int(hit_tab.sum()),
         "n_collision_object": int(hit_obj.sum()),
-        "n_collision_table": int((hit_tab & ~hit_obj).sum()),
         "n_grasps": int(len(T)),
         "ms_forward": 1e3 * (t1 - t0),
         "ms_width": 1e3 * (t2 - t1),

@@ -141,8 +141,12 @@ def save_nsgf(model: NSGF, path: str | Path, meta: dict[str, Any] | None = None)
         "state_dict": {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()},
         "meta": dict(meta or {}),
     }
+    import io
+
+    buf = io.BytesIO()  # not the temporary file: torch names the archive after its file
+    torch.save(blob, buf)
     with atomic_path(path) as tmp:
-        torch.save(blob, tmp)
+        tmp.write_bytes(buf.getvalue())
 
 
 def load_nsgf(path: str | Path) -> tuple[NSGF, dict[str, Any]]:

@@ -1,0 +1,387 @@
+"""The fit_source stage's logic: fit the source object's NSGF and measure it.
+
+Inputs (per category): the source labels ``source_grasps.parquet`` (grasps/v1) and ``mesh.ply``
+of annotate_source, and a geometry field for the source mesh: ``ShapeField.from_mesh`` with the
+trained completion network (paper; features from the completion network) or, with
+``geometry: mesh``, the voxelised source mesh with zero features (ablation / no completion model).
+
+Metrics: validity accuracy and AUC, rotation and width errors on *held-out* labels (a fraction of
+the grasps is withheld from the fit; their contacts are labelled with the full label set), the
+same on the training points, and the simulator's success rate for the NSGF's inferred grasps
+on the source mesh beside the labels' own success rate.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pyarrow as pa
+
+from fgcore.config import BaseConfig, check, stage_seed
+from fgcore.errors import FuncGraspError
+from fgcore.nsgf.fit import FitConfig
+from fgcore.nsgf.infer import InferConfig
+from fgcore.nsgf.model import NSGFConfig
+from fgcore.nsgf.targets import TargetConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FitSourceConfig:
+    """params.yaml ``fit_source``."""
+
+    model: NSGFConfig = field(default_factory=NSGFConfig)
+    """Network architecture."""
+    targets: TargetConfig = field(default_factory=TargetConfig)
+    """How per-point targets are built from the labels."""
+    fit: FitConfig = field(default_factory=FitConfig)
+    """Optimiser (paper: Adam 1e-4, 200 iterations, 2k points, lambda 0.1)."""
+    infer: InferConfig = field(default_factory=InferConfig)
+    """Dense inference (paper: 5k points)."""
+    holdout_fraction: float = 0.2
+    """Fraction of the label grasps withheld from the fit for the held-out metrics."""
+    geometry: str = "completion"
+    """``completion`` (ShapeField.from_mesh with the trained completion net) or ``mesh``
+    (voxelised source mesh, zero features: ablation without learned features)."""
+    field_views: int = 1
+    """Rendered views fused for ShapeField.from_mesh."""
+    mesh_field_resolution: int = 64
+    """Grid resolution of the ``geometry: mesh`` field."""
+    sim_grasps: int = 300
+    """Inferred grasps simulated (random, seeded, plus the best-ranked); 0 = all."""
+    sim_label_grasps: int = 100
+    """Label grasps re-simulated with our simulator (seeded random subset, fully open start) for
+    ``labels_sim_success_rate``, the like-for-like reference of ``sim_success_rate``; 0 = none."""
+    plot_grasps: int = 150
+    """Grasps drawn in field.png."""
+    scene_grasps: int = 500
+    """Grasps in field.mcap."""
+    torch_threads: int = 0
+    """torch threads for fitting / inference (0: base.threads). On a shared, loaded machine one
+    thread is several times faster than two for these small matrices."""
+
+    def validate(self) -> None:
+        check(0.0 < self.holdout_fraction < 1.0, "holdout_fraction", "must be in (0, 1)")
+        check(self.geometry in ("completion", "mesh"), "geometry", "must be 'completion' or 'mesh'")
+        check(self.field_views >= 1, "field_views", "must be >= 1")
+        check(self.mesh_field_resolution >= 8, "mesh_field_resolution", "must be >= 8")
+        check(self.sim_grasps >= 0, "sim_grasps", "must be >= 0")
+        check(self.sim_label_grasps >= 0, "sim_label_grasps", "must be >= 0")
+        check(self.torch_threads >= 0, "torch_threads", "must be >= 0")
+
+
+@dataclass
+class SourceFit:
+    """Everything fit_source writes."""
+
+    model: Any
+    history: list[dict]
+    grasps: pa.Table
+    metrics: dict
+    mesh: Any
+    field: Any
+    points: np.ndarray
+    """(M, 3) inference points (for the MCAP validity cloud)."""
+    logits: np.ndarray
+    """(M,) their validity logits."""
+
+
+def load_labels(grasps_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+    """(T (N,4,4), width (N,), success (N,) bool, object_id) from a grasps/v1 file; null verdicts are an error."""
+    from fgcore.grasps import poses_and_widths, read_grasps
+
+    table = read_grasps(grasps_path)
+    T, w = poses_and_widths(table)
+    s = table.column("success").to_pylist()
+    if any(v is None for v in s):
+        raise FuncGraspError(f"{grasps_path}: {sum(v is None for v in s)} grasps have no success label")
+    oid = table.column("object_id")[0].as_py() if table.num_rows else None
+    return T, w, np.asarray(s, dtype=bool), oid
+
+
+def load_mesh(path: str | Path):
+    """A triangle mesh from ``path`` (one-line error if missing / empty)."""
+    import trimesh
+
+    path = Path(path)
+    if not path.is_file():
+        raise FuncGraspError(f"{path}: mesh not found")
+    try:
+        mesh = trimesh.load(path, force="mesh", process=False)
+    except Exception as exc:
+        raise FuncGraspError(f"{path}: not a readable mesh ({type(exc).__name__})") from None
+    if len(mesh.faces) == 0:
+        raise FuncGraspError(f"{path}: mesh has no faces")
+    return mesh
+
+
+def split_grasps(n: int, fraction: float, rng: np.random.Generator) -> np.ndarray:
+    """(N,) bool: True for the held-out grasps (round(fraction * n), at least 1 when n > 1)."""
+    k = min(n - 1, max(1, int(round(fraction * n)))) if n > 1 else 0
+    held = np.zeros(n, bool)
+    held[rng.permutation(n)[:k]] = True
+    return held
+
+
+def _angle_metrics(prefix: str, res: dict) -> dict:
+    return {f"{prefix}_{k}": v for k, v in res.items()}
+
+
+def fit_source(
+    mesh,
+    T: np.ndarray,
+    width: np.ndarray,
+    success: np.ndarray,
+    geometry_field,
+    cfg: FitSourceConfig,
+    base: BaseConfig,
+    category: str,
+    *,
+    trial_fn: Callable[[Any, np.ndarray, np.ndarray], list] | None = None,
+    object_id: str | None = None,
+    progress: bool = True,
+) -> SourceFit:
+    """Fit, evaluate and run dense inference for one source object.
+
+    Parameters
+    ----------
+    mesh : source mesh (metric canonical frame). T, width, success : (N, 4, 4), (N,), (N,) labels.
+    geometry_field : object with ``features``, ``occupancy``, ``confidence`` (points (M,3) -> ...).
+    trial_fn : ``(mesh, T (K,4,4), widths (K,) or None) -> list of results with .success / .reason``
+        (the simulator); None skips the simulation metrics.
+    """
+    from fgcore.config import rng as make_rng
+    from fgcore.nsgf.fit import evaluate_nsgf, fit_nsgf
+    from fgcore.nsgf.infer import infer_grasps
+    from fgcore.nsgf.model import build_model
+    from fgcore.nsgf.targets import build_targets, check_labels, contact_records, label_points
+
+    check_labels(T, width, success, "source labels")
+    t0 = time.perf_counter()
+    held = split_grasps(len(T), cfg.holdout_fraction, make_rng(base, "fit_source", category, "split"))
+    train = ~held
+    if not success[train].any():
+        raise FuncGraspError("source labels: no successful grasp left for fitting after the hold-out split")
+    targets, _ = build_targets(mesh, T[train], width[train], success[train], cfg.targets, make_rng(base, "fit_source", category, "targets"), "source labels")
+    targets = targets.with_features(geometry_field.features)
+    model = build_model(cfg.model, stage_seed(base, "fit_source", category, "init"))
+    t1 = time.perf_counter()
+    model, history = fit_nsgf(model, targets, cfg.fit, make_rng(base, "fit_source", category, "fit"), progress=progress)
+    t2 = time.perf_counter()
+
+    # held-out: contacts of the withheld grasps, labelled with the full label set
+    records = contact_records(mesh, T, width, success, cfg.targets.contact_margin)
+    hold = records.subset(held[records.grasp])
+    metrics: dict[str, Any] = {
+        "category": category,
+        "object_id": object_id,
+        "n_labels": int(len(T)),
+        "n_labels_success": int(success.sum()),
+        "labels_success_rate": float(success.mean()),
+        "n_heldout_grasps": int(held.sum()),
+        "n_train_points": int(len(targets)),
+        "train_valid_fraction": float(targets.valid.mean()),
+        "label_contact_fraction": float(len(np.unique(records.grasp)) / len(T)),
+        "fit_seconds": t2 - t1,
+        "targets_seconds": t1 - t0,
+        "iterations": cfg.fit.iterations,
+        "loss_first": history[0]["total"] if history else None,
+        "loss_last": history[-1]["total"] if history else None,
+        "geometry": cfg.geometry,
+    }
+    sub = np.random.default_rng(stage_seed(base, "fit_source", category, "trainsub")).permutation(len(targets))[:5000]
+    metrics.update(_angle_metrics("train", evaluate_nsgf(model, targets.subset(np.sort(sub)), geometry_field.occupancy)))
+    if len(hold):
+        ev = label_points(hold.p, hold.normal, records, cfg.targets.radius, targets.scale).with_features(geometry_field.features)
+        metrics.update(_angle_metrics("heldout", evaluate_nsgf(model, ev, geometry_field.occupancy)))
+        metrics.update(_grasp_level(model, ev, hold))
+
+    # dense inference on the source
+    table, stats = infer_grasps(
+        model, mesh, geometry_field.features, geometry_field.occupancy, geometry_field.confidence, cfg.infer,
+        make_rng(base, "fit_source", category, "infer"), object_id=object_id, origin="nsgf",
+    )
+    metrics.update({f"infer_{k}": v for k, v in stats.items()})
+    import torch
+
+    from fgcore.nsgf.infer import sample_surface
+    from fgcore.nsgf.model import run_field
+
+    pts, nrm = sample_surface(mesh, cfg.infer.n_points, make_rng(base, "fit_source", category, "infer"))
+    with torch.no_grad():
+        p = torch.as_tensor(pts)
+        logits = run_field(model, p, geometry_field.features(p), targets.scale, torch.as_tensor(nrm)).logit.numpy()
+
+    if trial_fn is not None and table.num_rows:
+        table, sim = _simulate(table, mesh, cfg, trial_fn, make_rng(base, "fit_source", category, "sim"))
+        metrics.update(sim)
+    if trial_fn is not None and cfg.sim_label_grasps:
+        r = make_rng(base, "fit_source", category, "sim_labels")
+        idx = np.sort(r.choice(len(T), size=min(cfg.sim_label_grasps, len(T)), replace=False))
+        res = trial_fn(mesh, T[idx], None)
+        ok = np.array([bool(x.success) for x in res])
+        metrics.update({
+            "labels_sim_n_grasps": int(len(idx)),
+            "labels_sim_success_rate": float(ok.mean()),
+            "labels_sim_agreement": float(np.mean(ok == success[idx])),
+        })
+    metrics["seconds"] = time.perf_counter() - t0
+    return SourceFit(model, history, table, metrics, mesh, geometry_field, pts, logits)
+
+
+def _grasp_level(model, ev, hold) -> dict:
+    """Held-out grasp-level check: score = mean validity logit at a grasp's two contacts vs its label."""
+    import torch
+    from sklearn.metrics import roc_auc_score
+
+    from fgcore.nsgf.model import run_field
+
+    with torch.no_grad():
+        logit = run_field(model, torch.as_tensor(ev.points), torch.as_tensor(ev.features), ev.scale).logit.numpy()
+    g, inv = np.unique(hold.grasp, return_inverse=True)
+    score = np.bincount(inv, weights=logit) / np.bincount(inv)
+    label = np.zeros(len(g), bool)
+    label[inv] = hold.success
+    both = 0 < label.sum() < len(label)
+    return {
+        "heldout_grasp_n": int(len(g)),
+        "heldout_grasp_accuracy": float(np.mean((score > 0) == label)),
+        "heldout_grasp_auc": float(roc_auc_score(label, score)) if both else None,
+    }
+
+
+def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.random.Generator) -> tuple[pa.Table, dict]:
+    """Simulate a seeded random subset of the inferred grasps (always including rank 0)."""
+    from fgcore.grasps import poses_and_widths
+
+    n = table.num_rows
+    if cfg.sim_grasps == 0 or cfg.sim_grasps >= n:
+        idx = np.arange(n)
+    else:
+        idx = np.sort(np.concatenate([[0], 1 + rng.choice(n - 1, size=cfg.sim_grasps - 1, replace=False)]))
+    T, w = poses_and_widths(table)
+    results = trial_fn(mesh, T[idx], w[idx])
+    ok = np.array([bool(r.success) for r in results])
+    succ = [None] * n
+    reason = [None] * n
+    for i, r in zip(idx, results):
+        succ[i] = bool(r.success)
+        reason[i] = None if r.success else str(r.reason)
+    table = table.set_column(table.schema.get_field_index("success"), "success", pa.array(succ, pa.bool_()))
+    table = table.set_column(table.schema.get_field_index("failure_reason"), "failure_reason", pa.array(reason, pa.string()))
+    from collections import Counter
+
+    return table, {
+        "sim_n_grasps": int(len(idx)),
+        "sim_success_rate": float(ok.mean()) if len(ok) else None,
+        "sim_best_grasp_success": bool(ok[0]) if len(ok) else None,
+        "sim_reasons": dict(sorted(Counter(str(r.reason) for r in results).items())),
+    }
+
+
+def write_source_fit(fit: SourceFit, out_dir: str | Path, cfg: FitSourceConfig, category: str) -> Path:
+    """Write nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap (atomic dir)."""
+    from fgcore.artifacts import atomic_dir, write_json
+    from fgcore.grasps import poses_and_widths, write_grasps
+    from fgcore.nsgf.model import save_nsgf
+
+    with atomic_dir(out_dir) as tmp:
+        save_nsgf(fit.model, tmp / "nsgf.pt", {"category": category, "object_id": fit.metrics.get("object_id"),
+                                               "scale": float(np.linalg.norm(fit.mesh.extents)), "geometry": cfg.geometry})
+        write_grasps(fit.grasps, tmp / "grasps.parquet")
+        if hasattr(fit.field, "save"):
+            fit.field.save(tmp / "field.npz")  # the ShapeField the NSGF was fitted with (transfer reads it)
+        write_json(fit.metrics, tmp / "metrics.json")
+        keys = ["iteration", "total", "l_v", "l_r", "l_w", "l_reg"]
+        lines = [",".join(keys)] + [",".join(f"{h[k]:.6g}" if k != "iteration" else str(h[k]) for k in keys) for h in fit.history]
+        (tmp / "history.csv").write_text("\n".join(lines) + "\n")
+        T, w = poses_and_widths(fit.grasps)
+        s = fit.grasps.column("success").to_pylist()
+        _plot(tmp / "field.png", fit, T, w, s, cfg, category)
+        _scene(tmp / "field.mcap", fit, T, w, s, cfg, category)
+    return Path(out_dir)
+
+
+def _spread(n: int, k: int) -> np.ndarray:
+    return np.arange(n) if n <= k else np.unique(np.linspace(0, n - 1, k).astype(int))
+
+
+def _plot(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -> None:
+    from fgcore.viz.plots import save_mesh_grasps
+
+    idx = _spread(len(T), cfg.plot_grasps)
+    m = fit.metrics
+    rate = m.get("sim_success_rate")
+    title = (f"{category} NSGF: {len(T)} grasps, sim success {rate:.2f} (labels {m['labels_success_rate']:.2f})"
+             if rate is not None else f"{category} NSGF: {len(T)} grasps")
+    save_mesh_grasps(path, fit.mesh, T[idx], w[idx], [s[i] for i in idx], title=title)
+
+
+def _scene(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -> None:
+    from fgcore.viz.scene import SceneWriter
+    from fgcore.viz.wire import success_colors
+
+    idx = _spread(len(T), cfg.scene_grasps)
+    q = 1.0 / (1.0 + np.exp(-np.clip(fit.logits, -30, 30)))
+    colors = np.stack([1.0 - q, q, np.full_like(q, 0.2), np.ones_like(q)], axis=1)  # red invalid -> green valid
+    with SceneWriter(path, metadata={"category": category, "object_id": str(fit.metrics.get("object_id"))}) as scene:
+        scene.mesh("/scene/object", "object", fit.mesh.vertices, fit.mesh.faces, frame_id="object")
+        scene.point_cloud("/scene/validity", fit.points, colors=colors, frame_id="object")
+        scene.grippers("/scene/grasps", "grasps", T[idx], w[idx], colors=success_colors(np.array([s[i] for i in idx], dtype=object), len(idx)),
+                       frame_id="object", per_grasp=False)
+
+
+def geometry_field_for(mesh, cfg: FitSourceConfig, base: BaseConfig, category: str, completion_path: str | Path):
+    """The source's geometry field: ShapeField.from_mesh (completion) or a voxelised mesh field."""
+    from fgcore.config import rng as make_rng
+
+    if cfg.geometry == "mesh":
+        from fgcore.nsgf.fields import mesh_shape_field
+
+        return mesh_shape_field(mesh, cfg.mesh_field_resolution, feature_dim=cfg.model.feature_dim)
+    from fgcore.artifacts import require
+    from fgcore.geometry.field import ShapeField
+    from fgcore.geometry.train import load_completion_model
+
+    path = require(completion_path, f"train_completion@{category}")
+    model, blob = load_completion_model(path)
+    ccfg = blob.get("config", {})
+    f = ShapeField.from_mesh(mesh, model, make_rng(base, "fit_source", category, "field"), n_views=cfg.field_views,
+                             res=int(ccfg.get("resolution", 32)), trunc_voxels=float(ccfg.get("trunc_voxels", 3.0)))
+    if f.feature_grid.shape[0] != cfg.model.feature_dim:
+        raise FuncGraspError(f"{path}: completion features have {f.feature_grid.shape[0]} channels, fit_source.model.feature_dim is {cfg.model.feature_dim}")
+    return f
+
+
+def run_fit_source(category: str, base: BaseConfig, cfg: FitSourceConfig, sim_cfg, source_dir: str | Path,
+                   completion_path: str | Path, out_dir: str | Path) -> dict:
+    """The whole stage for one category: load, build the geometry field, fit, infer, simulate, write.
+
+    ``sim_cfg``: a ``fgcore.sim.SimConfig`` (None: skip the simulation metrics). Returns the metrics.
+    """
+    import torch
+
+    from fgcore.artifacts import require
+
+    torch.set_num_threads(cfg.torch_threads or base.threads)
+    source_dir = Path(source_dir)
+    grasps_path = require(source_dir / "source_grasps.parquet", f"annotate_source@{category}")
+    mesh = load_mesh(require(source_dir / "mesh.ply", f"annotate_source@{category}"))
+    T, w, s, oid = load_labels(grasps_path)
+    field_ = geometry_field_for(mesh, cfg, base, category, completion_path)
+    trial_fn = None
+    if sim_cfg is not None:
+        from fgcore.sim import LocalRunner, run_trials
+
+        runner = LocalRunner(processes=base.threads)
+        trial_fn = lambda m, TT, ww: run_trials(m, TT, ww, sim_cfg, runner)  # noqa: E731
+    fit = fit_source(mesh, T, w, s, field_, cfg, base, category, trial_fn=trial_fn, object_id=oid)
+    write_source_fit(fit, out_dir, cfg, category)
+    log.info("fit_source %s: %s", category, {k: fit.metrics.get(k) for k in ("heldout_validity_accuracy", "heldout_validity_auc", "sim_success_rate", "labels_success_rate")})
+    return fit.metrics

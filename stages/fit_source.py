@@ -1,0 +1,26 @@
+"""Fit the source object's Neural Surface Grasping Field for one category (paper Sec. III-B)."""
+
+from __future__ import annotations
+
+import typer
+
+
+def main(
+    category: str = typer.Option(..., help="category (mug, bowl, bottle)"),
+    params: str = typer.Option("params.yaml", help="params file (sections base, fit_source, sim)"),
+    source: str = typer.Option("artifacts/annotate_source", help="annotate_source root (<source>/<category>/source_grasps.parquet, mesh.ply)"),
+    completion: str = typer.Option("artifacts/train_completion", help="train_completion root (<completion>/<category>/model.pt)"),
+    out: str = typer.Option("artifacts/fit_source", help="output root; writes <out>/<category>/ atomically"),
+    simulate: bool = typer.Option(True, help="simulate the inferred grasps (sim_* metrics)"),
+) -> None:
+    """Make artifacts/fit_source/<category>: nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap."""
+    from pathlib import Path
+
+    from fgcore.config import from_dict, load_params, load_stage, require_category
+    from fgcore.nsgf.source import FitSourceConfig, run_fit_source
+    from fgcore.sim.config import SimConfig
+
+    require_category(category)
+    base, cfg = load_stage(params, "fit_source", FitSourceConfig)
+    sim = from_dict(SimConfig, load_params(params).get("sim"), "sim") if simulate else None
+    run_fit_source(category, base, cfg, sim, Path(source) / category, Path(completion) / category / "model.pt", Path(out) / category)

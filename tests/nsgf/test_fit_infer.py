@@ -1,0 +1,114 @@
+"""Fitting on a synthetic cylinder label set, then dense inference on it."""
+
+import numpy as np
+import pytest
+import torch
+
+from fgcore import gripper
+from fgcore.errors import FuncGraspError
+from fgcore.grasps import poses_and_widths
+from fgcore.nsgf.fields import CylinderField
+from fgcore.nsgf.fit import FitConfig, evaluate_nsgf, fit_nsgf
+from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps
+from fgcore.nsgf.model import NSGFConfig, build_model
+from fgcore.nsgf.targets import TargetConfig, build_targets
+from fgcore.nsgf.width import refine_width
+
+from .conftest import H_CYL, R_CYL
+
+SMALL = NSGFConfig(trunk_layers=4, trunk_hidden=64, trunk_out=64, head_layers=3, head_hidden=32)
+FIELD = CylinderField(R_CYL, H_CYL)
+
+
+def test_poses_from_normals_put_both_fingers_on_the_cylinder():
+    rng = np.random.default_rng(0)
+    th, z = rng.uniform(0, 2 * np.pi, 50), rng.uniform(-0.04, 0.04, 50)
+    n = np.stack([np.cos(th), np.sin(th), 0 * th], 1)
+    p = R_CYL * n + np.stack([0 * th, 0 * th, z], 1)
+    a = np.stack([-np.sin(th), np.cos(th), 0 * th], 1)
+    w, found = refine_width(FIELD.occupancy, torch.as_tensor(p, dtype=torch.float32), torch.as_tensor(-n, dtype=torch.float32), torch.full((50,), 0.03))
+    assert found.all()
+    T = gripper.grasp_pose(p, a, -n, w.numpy())
+    c = gripper.contacts(T, w.numpy())
+    assert np.allclose(np.linalg.norm(c[..., :2], axis=-1), R_CYL, atol=3e-4)
+    assert np.allclose(c[:, 0], p, atol=1e-6)
+
+
+def test_gripper_collision_check_sees_object_and_table():
+    # grasp straight down on the top cap's centre with the fingers around a 6 cm cylinder: free
+    T = gripper.grasp_pose(np.array([[-R_CYL, 0, 0.05]]), np.array([[0, 0, -1.0]]), np.array([[1.0, 0, 0]]), np.array([2 * R_CYL]))
+    cfg = InferConfig()
+    obj, tab = gripper_collisions(T, np.array([2 * R_CYL]), FIELD.occupancy, -H_CYL / 2, cfg)
+    assert not obj[0] and not tab[0]
+    # the same grasp with the hand pushed 3 cm lower: the hand body enters the cylinder
+    T2 = T.copy()
+    T2[0, 2, 3] -= 0.03
+    obj, tab = gripper_collisions(T2, np.array([2 * R_CYL]), FIELD.occupancy, -H_CYL / 2, cfg)
+    assert obj[0]
+    # a side grasp near the bottom: the hand reaches below the table
+    T3 = gripper.grasp_pose(np.array([[-R_CYL, 0, -0.05]]), np.array([[0, 1.0, 0]]), np.array([[1.0, 0, 0]]), np.array([2 * R_CYL]))
+    obj, tab = gripper_collisions(T3, np.array([2 * R_CYL]), FIELD.occupancy, -H_CYL / 2, cfg)
+    assert tab[0]
+    # the bounds pre-filter gives the same answers
+    many = np.concatenate([T, T2, T3, T2])
+    ww = np.full(4, 2 * R_CYL)
+    a = gripper_collisions(many, ww, FIELD.occupancy, -H_CYL / 2, cfg)
+    b = gripper_collisions(many, ww, FIELD.occupancy, -H_CYL / 2, cfg, chunk=3, bounds=np.array([[-0.04, -0.04, -0.07], [0.04, 0.04, 0.07]]))
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[0].tolist() == [False, True, False, True]
+
+
+@pytest.fixture(scope="module")
+def fitted(cylinder):
+    torch.set_num_threads(1)  # under CPU contention one thread is several times faster
+    mesh, T, w, s = cylinder
+    tg, _ = build_targets(mesh, T, w, s, TargetConfig(n_surface=3000), np.random.default_rng(0))
+    tg = tg.with_features(FIELD.features)
+    model = build_model(SMALL, 0)
+    cfg = FitConfig(iterations=150, lr=1e-3, points_per_iteration=512)
+    before = evaluate_nsgf(model, tg)
+    model, hist = fit_nsgf(model, tg, cfg, np.random.default_rng(1), progress=False)
+    return mesh, tg, model, hist, before
+
+
+def test_fit_reduces_loss_and_learns_validity(fitted):
+    mesh, tg, model, hist, before = fitted
+    first = np.mean([h["total"] for h in hist[:10]])
+    last = np.mean([h["total"] for h in hist[-10:]])
+    assert last < 0.5 * first
+    after = evaluate_nsgf(model, tg, FIELD.occupancy)
+    chance = max(tg.valid.mean(), 1 - tg.valid.mean())
+    assert after["validity_accuracy"] > chance + 0.15, (after, chance)
+    assert after["validity_auc"] > 0.9
+    assert after["approach_error_deg_median"] < 20 and after["tangential_error_deg_median"] < 20
+    assert after["refined_width_error_mm_mean"] < after["coarse_width_error_mm_mean"] or after["refined_width_error_mm_mean"] < 1.0
+    assert after["approach_error_deg_median"] < before["approach_error_deg_median"]
+
+
+def test_inference_gives_ranked_collision_free_grasps_on_the_surface(fitted):
+    mesh, tg, model, _, _ = fitted
+    cfg = InferConfig(n_points=2000)
+    table, stats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), object_id="cyl")
+    assert stats["n_grasps"] == table.num_rows > 50
+    T, w = poses_and_widths(table)
+    c = gripper.contacts(T, w)
+    # both fingers on the side surface (|radius - r| small), inside the gripper's opening
+    assert np.allclose(np.linalg.norm(c[..., :2], axis=-1), R_CYL, atol=1e-3)
+    assert (w <= gripper.MAX_WIDTH).all()
+    # valid predictions are in the labelled-successful half (z < 0)
+    assert np.mean(c[:, 0, 2] < 0.005) > 0.9
+    conf = table.column("confidence").to_numpy()
+    assert (np.diff(conf) <= 1e-12).all() and table.column("rank").to_pylist() == list(range(table.num_rows))
+    obj, tab = gripper_collisions(T, w, FIELD.occupancy, -H_CYL / 2, cfg)
+    assert not obj.any() and not tab.any()
+    # deterministic
+    table2, _ = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), object_id="cyl")
+    assert table2.equals(table)
+
+
+def test_nan_during_fit_stops_with_a_message(fitted):
+    mesh, tg, _, _, _ = fitted
+    model = build_model(SMALL, 0)
+    with torch.no_grad():
+        model.validity_head[-1].linear.bias.fill_(float("nan"))
+    with pytest.raises(FuncGraspError, match="non-finite"):
+        fit_nsgf(model, tg, FitConfig(iterations=3), np.random.default_rng(0), progress=False)
