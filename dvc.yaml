@@ -30,6 +30,261 @@ stages:
       - render
     outs:
       - artifacts/render
+  annotate_source:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp annotate_source --category ${item.category}
+    deps:
+      - artifacts/augment
+      - fgcore/sim
+      - fgcore/labelling
+      - fgcore/acronym.py
+      - fgcore/dataset/objects.py
+      - fgcore/dataset/canonical.py
+      - fgcore/viz
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - stages/annotate_source.py
+    params:
+      - base
+      - annotate_source
+      - sim
+    outs:
+      - artifacts/annotate_source/${item.category}
+  train_pose:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp train_pose --category ${item.category}
+    deps:
+      - artifacts/augment
+      - artifacts/render
+      - fgcore/geometry
+      - fgcore/dataset/objects.py
+      - fgcore/views.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - fgcore/transforms.py
+      - stages/train_pose.py
+    params:
+      - base
+      - train_pose
+    outs:
+      - artifacts/train_pose/${item.category}
+  train_completion:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp train_completion --category ${item.category}
+    deps:
+      - artifacts/augment
+      - artifacts/render
+      - artifacts/train_pose/${item.category}
+      - fgcore/geometry
+      - fgcore/dataset/objects.py
+      - fgcore/views.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - fgcore/transforms.py
+      - stages/train_completion.py
+    params:
+      - base
+      - train_completion
+    outs:
+      - artifacts/train_completion/${item.category}
+  infer_geometry:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp infer_geometry --category ${item.category}
+    deps:
+      - artifacts/augment
+      - artifacts/render
+      - artifacts/train_pose/${item.category}
+      - artifacts/train_completion/${item.category}
+      - fgcore/geometry
+      - fgcore/dataset/objects.py
+      - fgcore/views.py
+      - fgcore/viz
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - fgcore/transforms.py
+      - stages/infer_geometry.py
+    params:
+      - base
+      - train_completion
+      - infer_geometry
+    outs:
+      - artifacts/infer_geometry/${item.category}
+  fit_source:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp fit_source --category ${item.category}
+    deps:
+      - artifacts/annotate_source/${item.category}
+      - artifacts/train_completion/${item.category}/model.pt
+      - fgcore/nsgf
+      - fgcore/geometry
+      - fgcore/sim
+      - fgcore/viz
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - stages/fit_source.py
+    params:
+      - base
+      - fit_source
+      - sim
+    outs:
+      - artifacts/fit_source/${item.category}
+  fit_primitives:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp fit_primitives --category ${item.category}
+    deps:
+      - artifacts/augment
+      - fgcore/primitives
+      - fgcore/dataset/objects.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - stages/fit_primitives.py
+    params:
+      - base
+      - fit_primitives
+    outs:
+      - artifacts/fit_primitives/${item.category}
+  train_segmentation:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp train_segmentation --category ${item.category}
+    deps:
+      - artifacts/augment
+      - artifacts/fit_primitives/${item.category}
+      - fgcore/primitives
+      - fgcore/dataset/objects.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - stages/train_segmentation.py
+    params:
+      - base
+      - train_segmentation
+    outs:
+      - artifacts/train_segmentation/${item.category}
+  transfer:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp transfer --category ${item.category}
+    deps:
+      - artifacts/infer_geometry/${item.category}
+      - artifacts/render/views.parquet
+      - artifacts/render/views.mcap
+      - artifacts/annotate_source/${item.category}
+      - artifacts/fit_source/${item.category}
+      - artifacts/train_segmentation/${item.category}
+      - fgcore/transfer
+      - fgcore/baselines
+      - fgcore/nsgf
+      - fgcore/primitives
+      - fgcore/geometry
+      - fgcore/sim
+      - fgcore/viz
+      - fgcore/views.py
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - stages/transfer.py
+    params:
+      - base
+      - transfer
+      - sim
+    outs:
+      - artifacts/transfer/${item.category}
+  evaluate:
+    cmd: funcgrasp evaluate
+    deps:
+      - artifacts/transfer
+      - artifacts/augment/objects.parquet
+      - artifacts/augment/meshes
+      - artifacts/render/views.parquet
+      - fgcore/evaluation
+      - fgcore/sim
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/artifacts.py
+      - fgcore/config.py
+      - stages/evaluate.py
+    params:
+      - base
+      - evaluate
+      - sim
+    outs:
+      - artifacts/evaluate/results.parquet
+      - artifacts/evaluate/report.md
+      - artifacts/evaluate/success.png
+    metrics:
+      - artifacts/evaluate/metrics.json:
+          cache: false
+    plots:
+      - artifacts/evaluate/plots/success.json:
+          cache: false
+          template: bar_horizontal
+          x: omni
+          y: category
+      - artifacts/evaluate/plots/grasps.json:
+          cache: false
+          template: bar_horizontal
+          x: grasps_per_object
+          y: category
 metrics:
   - artifacts/augment/metrics.json
   - artifacts/render/metrics.json
+  - artifacts/annotate_source/mug/metrics.json
+  - artifacts/annotate_source/bowl/metrics.json
+  - artifacts/annotate_source/bottle/metrics.json
+  - artifacts/train_pose/mug/metrics.json
+  - artifacts/train_pose/bowl/metrics.json
+  - artifacts/train_pose/bottle/metrics.json
+  - artifacts/train_completion/mug/metrics.json
+  - artifacts/train_completion/bowl/metrics.json
+  - artifacts/train_completion/bottle/metrics.json
+  - artifacts/infer_geometry/mug/metrics.json
+  - artifacts/infer_geometry/bowl/metrics.json
+  - artifacts/infer_geometry/bottle/metrics.json
+  - artifacts/fit_source/mug/metrics.json
+  - artifacts/fit_source/bowl/metrics.json
+  - artifacts/fit_source/bottle/metrics.json
+  - artifacts/fit_primitives/mug/metrics.json
+  - artifacts/fit_primitives/bowl/metrics.json
+  - artifacts/fit_primitives/bottle/metrics.json
+  - artifacts/train_segmentation/mug/metrics.json
+  - artifacts/train_segmentation/bowl/metrics.json
+  - artifacts/train_segmentation/bottle/metrics.json
+plots:
+  - artifacts/train_pose/mug/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_pose/bowl/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_pose/bottle/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_completion/mug/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_completion/bowl/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_completion/bottle/dvclive/plots/metrics:
+      x: step
+  - artifacts/fit_source/mug/history.csv:
+      x: iteration
+      y: total
+  - artifacts/fit_source/bowl/history.csv:
+      x: iteration
+      y: total
+  - artifacts/fit_source/bottle/history.csv:
+      x: iteration
+      y: total
+  - artifacts/train_segmentation/mug/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_segmentation/bowl/dvclive/plots/metrics:
+      x: step
+  - artifacts/train_segmentation/bottle/dvclive/plots/metrics:
+      x: step

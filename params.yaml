@@ -45,8 +45,146 @@ render:
     edge_width: 1
     edge_dropout: 0.6
     flying_pixels: 0.1
+    flying_max_jump: 0.1    # m: larger jumps give no return instead of a flying pixel
     pixel_dropout: 0.003
     quantize_mm: true
   depth_encoding: 32FC1     # 32FC1 (float32 m) or 16UC1 (uint16 mm)
   max_objects: 0            # per category, 0 = all
   contact_sheet_views: 12
+annotate_source:
+  mode: procedural          # procedural (first train object of augment, our labeller) | acronym (paper profile)
+  n_grasps: 1500            # antipodal candidates labelled per source object (procedural)
+  labels: flex              # acronym mode: flex (ACRONYM's labels) | sim (re-label with our simulator)
+  acronym_files:            # acronym mode (paper profile): the TransGrasp source objects
+    mug: ../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5
+    bowl: ../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5
+    bottle: ../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5
+  up_axes: {mug: z, bowl: z, bottle: y}
+  front_axes: {mug: auto}   # source axis that becomes +x; auto = detected mug handle
+  antipodal:
+    cone_angle: 0.3         # rad, friction cone half angle at both contacts
+    max_width: 0.075        # m
+    depth_min: -0.012       # m, contact depth jitter along the approach (deeper)
+    standoff: 0.004         # m, towards the fingertips
+  processes: 2
+  plot_grasps: 80
+  scene_grasps: 500
+sim:                        # the simulator's one parameter set (all fields: fgcore/sim/config.py, docs/sim.md)
+  protocol: shake           # shake (ACRONYM-like) | lift
+  time_step: 0.004166666666666667   # 1/240 s
+  solver_iterations: 20
+  density: 150.0            # kg/m^3, mass = max(min_mass, volume * density)
+  min_mass: 0.05            # kg
+  friction: 1.0
+  spinning_friction: 0.1
+  finger_force: 70.0        # N per finger
+  shake_amplitude: 0.01     # m
+  shake_angle: 0.2          # rad
+train_pose:                 # category-level 7-DoF pose estimator (fgcore/geometry/pose.py, docs/geometry.md)
+  iterations: 400
+  batch_size: 32
+  n_points: 256             # points sampled per partial cloud
+  width: 64                 # PointNet width
+  lr: 0.001
+  aug_deg: 15.0             # rotation about the camera centre (exact augmentation)
+  jitter: 0.001             # m
+  min_points: 50
+  synth:                    # extra training views rendered from the training meshes
+    views_per_object: 3
+    distance_range: [0.5, 0.95]
+    elevation_deg_range: [20.0, 65.0]
+    depth_noise: 0.0015     # m
+    test_views_per_object: 4  # only used when the render stage has no test views
+train_completion:           # TSDF -> occupancy 3D U-Net (fgcore/geometry/completion.py)
+  resolution: 32
+  trunc_voxels: 3.0
+  channels: 8
+  iterations: 100
+  batch_size: 6
+  lr: 0.003
+  pos_weight: 3.0
+  occupancy_threshold: 0.25
+  fine_resolution: 64
+  perturb_rot_deg: 8.0
+  perturb_trans: 0.01       # m
+  perturb_scale: 0.08
+  max_views: 150            # training views used (evenly spaced), 0 = all
+  variants: [truth, estimated, perturbed]  # poses each training view is canonicalised with
+  synth:                    # keep equal to train_pose.synth (same views)
+    views_per_object: 3
+    distance_range: [0.5, 0.95]
+    elevation_deg_range: [20.0, 65.0]
+    depth_noise: 0.0015
+    test_views_per_object: 4
+infer_geometry:             # per test view pose, mesh, confidence, metrics (fgcore/geometry/infer.py)
+  mise_base_resolution: 16
+  mise_steps: 2
+  threshold: 0.5
+  min_points: 50
+  n_eval_points: 10000
+  n_iou_points: 50000
+  oracle_pose: true         # also report completion metrics with the true pose
+  max_views: 0              # 0 = all test views
+  figure_views: 4
+fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/nsgf.md); paper values unless noted
+  geometry: completion      # completion (ShapeField.from_mesh + trained completion net) | mesh (voxelised mesh, zero features)
+  holdout_fraction: 0.2     # label grasps withheld for the held-out metrics
+  model: {feature_dim: 16, trunk_layers: 8, trunk_hidden: 128, trunk_out: 128, head_layers: 4, head_hidden: 64, omega_0: 30.0}
+  targets: {n_surface: 20000, radius: 0.005, contact_margin: 0.003}
+  fit: {iterations: 200, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, rotation_loss: vector}
+  infer: {n_points: 5000}
+  sim_grasps: 300           # inferred grasps simulated per source (0 = all)
+  torch_threads: 1          # 0 = base.threads; 1 is much faster on a shared, loaded 2-core machine
+fit_primitives:             # DualSDF-style sphere auto-decoder per category (fgcore/primitives, docs/primitives.md)
+  n_spheres: 256            # N_S (paper)
+  latent_dim: 32
+  hidden: 256
+  layers: 3
+  smooth_k: 0.004           # smooth-min temperature (normalised units): -k logsumexp(-d/k)
+  clamp: 0.1                # clamped L1 (normalised)
+  near_band: 0.02
+  near_weight: 4.0
+  latent_reg: 0.001
+  radius_reg: 0.001
+  iterations: 600           # decoder fit steps (paper-like profile: 5000)
+  shapes_per_batch: 8
+  points_per_shape: 1024
+  lr: 0.003
+  lr_latent: 0.005
+  test_iterations: 150      # frozen-decoder latent fit of the test shapes
+  test_lr: 0.01
+  n_near: 6000
+  n_uniform: 3000
+  bandwidth: 0.06           # Mean Shift bandwidth (normalised) of the stored surface centres
+  label_points: 4096        # labelled surface points per shape
+  max_error: 0.03           # normalised near-surface |SDF error| above which a fit counts as diverged
+  min_area: 0.00001         # m^2: smaller meshes are skipped
+  plot_instances: 8
+  max_train_shapes: null
+train_segmentation:         # DGCNN-style point segmentation of primitive labels (paper profile: 10000 iters, batch 12)
+  iterations: 400
+  batch_size: 8
+  lr: 0.0005                # paper
+  n_points: 2048            # paper
+  k: 10
+  width: 32
+  noise: 0.004              # normalised jitter
+  bandwidth: 0.06           # Mean Shift bandwidth (normalised) in primitive_centres
+  log_every: 20
+  eval_every: 100
+transfer:                   # NSGF transfer to targets + the two baselines (fgcore/transfer, docs/evaluation.md)
+  max_targets: 4            # test objects per category (one view each); 0 = all
+  max_per_primitive: 5      # paper: <= 5 grasps per primitive approximate the source NSGF
+  primitive_points: 2048
+  sim_filter: true          # false = ablation A3
+  pre_fit: true             # false = ablation A2 (fine-tune from scratch)
+  width_from_completion: true   # false = ablation A1 (coarse width)
+  max_contact_shift: 0.02
+  fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1}   # paper: 40 iterations
+  targets: {n_surface: 20000, radius: 0.005, contact_margin: 0.003}
+  infer: {n_points: 5000}
+  baselines: true
+evaluate:                   # simulation on the true meshes (fgcore/evaluation)
+  max_scored: 40            # grasps scored per object and method (uniform sample + the best); 0 = all
+  methods: [funcgrasp, fixed_transfer, antipodal_cloud]
+  modes: [executed, canonical]

@@ -37,6 +37,9 @@ class InferConfig:
     """Scan step of the width search (m)."""
     width_bisect: int = 8
     """Bisection steps of the width search."""
+    width_from_completion: bool = True
+    """Geometry-aware width (search along b on the occupancy); False keeps the coarse width
+    clamped to the gripper (ablation A1)."""
     pregrasp_margin: float = 0.01
     """The collision check uses the opening width + margin (the approach pose, as the simulator's
     ``sim.pre_open_margin``), clamped to the maximum (m)."""
@@ -161,7 +164,11 @@ def infer_grasps(
         out = run_field(model, p, feature_fn(p), scale, normals=n)
     t1 = time.perf_counter()
     keep = out.logit > 0
-    w, found = refine_width(occupancy_fn, p[keep], out.baseline[keep], out.width[keep], step=cfg.width_step, n_bisect=cfg.width_bisect)
+    if cfg.width_from_completion:
+        w, found = refine_width(occupancy_fn, p[keep], out.baseline[keep], out.width[keep], step=cfg.width_step, n_bisect=cfg.width_bisect)
+    else:
+        w = out.width[keep].clamp(0.0, gripper.MAX_WIDTH)
+        found = torch.ones(len(w), dtype=torch.bool)
     t2 = time.perf_counter()
     kp, ka, kb = p[keep].numpy(), out.approach[keep].numpy(), out.baseline[keep].numpy()
     f = found.numpy()
