@@ -141,25 +141,26 @@ def write_acronym_h5(
         raise FuncGraspError(f"{path}: {len(ok)} labels for {len(T)} grasps")
     str_dt = h5py.string_dtype()
     with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as h5:
-            h5.create_dataset(TRANSFORMS_KEY, data=T)
-            h5.create_dataset(SUCCESS_KEY, data=ok.astype(np.int64))
-            h5.create_dataset("gripper/type", data="panda", dtype=str_dt)
-            h5.create_dataset("gripper/configuration", data=np.array([0.04]))
-            h5.create_dataset("object/file", data=mesh_file, dtype=str_dt)
-            h5.create_dataset("object/scale", data=float(scale))
+        with h5py.File(tmp, "w", track_order=True) as h5:  # no timestamps: byte-identical files
+            h5.create_dataset(TRANSFORMS_KEY, data=T, track_times=False)
+            h5.create_dataset(SUCCESS_KEY, data=ok.astype(np.int64), track_times=False)
+            h5.create_dataset("gripper/type", data="panda", dtype=str_dt, track_times=False)
+            h5.create_dataset("gripper/configuration", data=np.array([0.04]), track_times=False)
+            h5.create_dataset("object/file", data=mesh_file, dtype=str_dt, track_times=False)
+            h5.create_dataset("object/scale", data=float(scale), track_times=False)
             for key, val in (("mass", mass), ("friction", friction), ("density", density), ("volume", volume)):
                 if val is not None:
-                    h5.create_dataset(f"object/{key}", data=float(val))
+                    h5.create_dataset(f"object/{key}", data=float(val), track_times=False)
             if com is not None:
-                h5.create_dataset("object/com", data=np.asarray(com, dtype=np.float64).reshape(3))
+                h5.create_dataset("object/com", data=np.asarray(com, dtype=np.float64).reshape(3), track_times=False)
             if inertia is not None:
-                h5.create_dataset("object/inertia", data=np.asarray(inertia, dtype=np.float64).reshape(3, 3))
+                h5.create_dataset("object/inertia", data=np.asarray(inertia, dtype=np.float64).reshape(3, 3), track_times=False)
             if failure_reason is not None:
                 h5.create_dataset(
                     "grasps/qualities/funcgrasp/failure_reason",
                     data=[r or "" for r in failure_reason],
                     dtype=str_dt,
+                    track_times=False,
                 )
             if widths is not None:
-                h5.create_dataset("grasps/qualities/funcgrasp/width", data=np.asarray(widths, dtype=np.float64).reshape(-1))
+                h5.create_dataset("grasps/qualities/funcgrasp/width", data=np.asarray(widths, dtype=np.float64).reshape(-1), track_times=False)

@@ -101,6 +101,7 @@ def calibrate(root: str | Path, config: SimConfig | None = None, runner: TrialRu
         "config": dataclasses.asdict(config),
         "processes": getattr(runner, "processes", 1),
         "n_per_object": n_per_object,
+        "subset_seed": seed,
         "objects": per,
         "overall": overall,
     }
@@ -116,13 +117,14 @@ def main() -> None:
     ap.add_argument("--root", default=str(Path(__file__).resolve().parents[2].parent / "shared" / "data" / "acronym"))
     ap.add_argument("--n-per-object", type=int, default=None)
     ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the grasp subsets (with --n-per-object)")
     ap.add_argument("--out", default=None)
     ap.add_argument("--set", nargs="*", default=[], help="SimConfig overrides key=value (YAML values)")
     args = ap.parse_args()
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     overrides = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
     config = from_dict(SimConfig, overrides, "sim")
-    report = calibrate(args.root, config, LocalRunner(args.processes), args.n_per_object)
+    report = calibrate(args.root, config, LocalRunner(args.processes), args.n_per_object, args.seed)
     for name, r in {**report["objects"], "overall": report["overall"]}.items():
         print(f"{name:20s} acc {r['accuracy']:.3f} prec {r['precision']:.3f} rec {r['recall']:.3f} "
               f"flex {r['flex_success_rate']:.3f} sim {r['sim_success_rate']:.3f} kappa {r['kappa']:.3f} "

@@ -20,10 +20,11 @@ class SimConfig:
     along -z of the object frame while the hand lifts and holds."""
     time_step: float = 1.0 / 240.0
     """Physics time step (s)."""
-    solver_iterations: int = 50
-    """Bullet constraint-solver iterations per step."""
-    density: float = 400.0
-    """Object density (kg/m^3) used for mass = volume * density."""
+    solver_iterations: int = 20
+    """Bullet constraint-solver iterations per step (20 agreed with FleX better than 50, see
+    docs/sim.md, and is faster)."""
+    density: float = 150.0
+    """Object density (kg/m^3) used for mass = volume * density (ACRONYM's value)."""
     min_mass: float = 0.05
     """Lower bound on object mass (kg); ACRONYM's tiny masses are unstable in Bullet."""
     friction: float = 1.0
@@ -40,9 +41,9 @@ class SimConfig:
     """A start pose whose hand penetrates the object by more than this (m) is "initial_collision"."""
     shake_steps: int = 96
     """Steps of the shaking phase (``protocol: shake``)."""
-    shake_amplitude: float = 0.02
+    shake_amplitude: float = 0.01
     """Peak translation of the shake along the approach axis and the gripper y axis (m)."""
-    shake_angle: float = 0.35
+    shake_angle: float = 0.2
     """Peak rotation of the shake about the gripper y axis (rad)."""
     shake_cycles: float = 2.0
     """Oscillation periods during the shake phase."""
@@ -54,6 +55,9 @@ class SimConfig:
     """Gravity magnitude during the lift phase (m/s^2)."""
     contact_distance: float = 0.003
     """A finger counts as touching the object when their distance is below this (m)."""
+    min_tip_margin: float = 0.0
+    """A closed grasp whose contact (on either finger) lies closer than this to the fingertip
+    edge (m, along the approach) counts as "slipped_closing"; 0 disables the test."""
     min_closed_width: float = 0.002
     """Finger opening below which the gripper counts as fully closed (nothing held) (m)."""
     max_object_speed: float = 5.0
@@ -79,6 +83,7 @@ class SimConfig:
         check(self.shake_steps >= 0, "shake_steps", "must be >= 0")
         check(self.lift_steps >= 0, "lift_steps", "must be >= 0")
         check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
+        check(self.min_tip_margin >= 0, "min_tip_margin", "must be >= 0")
         check(self.contact_distance >= 0, "contact_distance", "must be >= 0")
         check(0 < self.decomposition_threshold < 1, "decomposition_threshold", "must be in (0, 1)")
         check(self.max_convex_hulls >= 1, "max_convex_hulls", "must be >= 1")

@@ -17,7 +17,7 @@ Protocol (``SimConfig.protocol``):
    +-``shake_angle`` about y; "lift": gravity on along ``gravity_dir`` while the hand lifts
    ``lift_height`` against it and holds; both fingers no longer touching: ``dropped_shaking``
    (``dropped_lifting`` for lift);
-4. an object faster than ``max_object_speed``, non-finite, or 0.5 m away, or fingers thrown past
+4. an object faster than ``max_object_speed``, non-finite, or 2 m away (beyond a 0.4 s free fall), or fingers thrown past
    their joint limits: ``unstable``.
 The contact test (both fingers within ``contact_distance`` of the object) replaces a
 displacement threshold, because held objects creep in Bullet.
@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgcore.gripper import FINGERTIP_Z
 from fgcore.sim.config import SimConfig
 from fgcore.sim.hand import LEFT_FINGER, MAX_HALF_OPENING, RIGHT_FINGER, hand_urdf
 
@@ -52,11 +53,15 @@ class TrialResult:
     success : the object is still held by both fingers at the end.
     reason : one of ``REASONS`` ("success" when ``success``).
     width : finger opening (m) after closing (nan if the trial stopped before closing).
+    tip_margin : after closing, the distance (m) along the approach from the fingertips
+        (z = 0.112) to the force-weighted mean contact of the finger whose contact lies closer to
+        its tip (nan without contacts on both fingers).
     """
 
     success: bool
     reason: str
     width: float = float("nan")
+    tip_margin: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -76,9 +81,23 @@ class ObjectSpec:
 
 
 def _quat(R: np.ndarray) -> list[float]:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_matrix(R).as_quat().tolist()
+    """(3, 3) rotation -> [x, y, z, w] (pybullet order), Shepperd's method (no scipy overhead)."""
+    m = R
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.asarray(q, dtype=np.float64)
+    return (q / np.linalg.norm(q)).tolist()
 
 
 class GraspSimulator:
@@ -141,6 +160,20 @@ class GraspSimulator:
     def _touching(self, link: int) -> bool:
         return len(self.p.getClosestPoints(self.hand, self.obj, self.cfg.contact_distance, linkIndexA=link)) > 0
 
+    def _tip_margin(self) -> float:
+        """Fingertip distance of the shallower finger's mean contact (m); nan without contacts."""
+        pos, quat = self.p.getBasePositionAndOrientation(self.hand)
+        ipos, iquat = self.p.invertTransform(pos, quat)
+        zs = []
+        for link in (LEFT_FINGER, RIGHT_FINGER):
+            pts = self.p.getContactPoints(self.hand, self.obj, linkIndexA=link)
+            if not pts:
+                return float("nan")
+            f = np.array([max(c[9], 1e-9) for c in pts])
+            z = np.array([self.p.multiplyTransforms(ipos, iquat, c[5], [0, 0, 0, 1])[0][2] for c in pts])
+            zs.append(float(np.sum(f * z) / np.sum(f)))
+        return FINGERTIP_Z - max(zs)
+
     def _unstable(self) -> bool:
         pos, _ = self.p.getBasePositionAndOrientation(self.obj)
         lin, _ = self.p.getBaseVelocity(self.obj)
@@ -148,27 +181,42 @@ class GraspSimulator:
         opening = self._opening()
         if not np.isfinite(opening) or not -0.005 <= opening <= 2 * MAX_HALF_OPENING + 0.005:
             return True  # the fingers were thrown past their limits: the solver blew up
-        return (not np.isfinite(pos).all()) or (not np.isfinite(lin).all()) or np.linalg.norm(lin) > self.cfg.max_object_speed or np.linalg.norm(pos) > 0.5
+        return (not np.isfinite(pos).all()) or (not np.isfinite(lin).all()) or np.linalg.norm(lin) > self.cfg.max_object_speed or np.linalg.norm(pos) > 2.0
 
     def _step(self, n: int) -> None:
         for _ in range(n):
             self.p.stepSimulation()
 
     # -- the trial -------------------------------------------------------------------------
-    def penetration(self, T_obj_gripper: np.ndarray, half_opening: float = MAX_HALF_OPENING) -> float:
-        """Deepest penetration (m, >= 0) of the hand at the given pose and half opening."""
-        self.p.restoreState(self.state)
+    def penetration(self, T_obj_gripper: np.ndarray, half_opening: float = MAX_HALF_OPENING, restore: bool = True) -> float:
+        """Deepest penetration (m, >= 0) of the hand at the given pose and half opening.
+
+        ``restore=False`` skips restoring the saved world state (a pure geometry query between
+        trials; the object has not moved since the last restore).
+        """
+        if restore:
+            self.p.restoreState(self.state)
         self._set_hand(np.asarray(T_obj_gripper, dtype=np.float64), reset=True)
         for j in (LEFT_FINGER, RIGHT_FINGER):
             self.p.resetJointState(self.hand, j, half_opening)
         pts = self.p.getClosestPoints(self.hand, self.obj, 0.0)
         return max([0.0] + [-c[8] for c in pts])
 
+    def start_opening(self, width: float | None) -> float:
+        """Half opening (m) a trial starts at for a given width (None or nan: fully open)."""
+        if width is None or not np.isfinite(width):
+            return MAX_HALF_OPENING
+        return min(MAX_HALF_OPENING, 0.5 * float(width) + 0.5 * self.cfg.pre_open_margin)
+
+    def start_penetration(self, T_obj_gripper: np.ndarray, width: float | None = None) -> float:
+        """Penetration (m) of the hand at a trial's start pose and opening (see ``trial``)."""
+        return self.penetration(np.asarray(T_obj_gripper, dtype=np.float64), self.start_opening(width), restore=False)
+
     def trial(self, T_obj_gripper: np.ndarray, width: float | None = None) -> TrialResult:
         """Run one grasp trial from ``T_obj_gripper`` (4, 4), starting at opening ``width`` (or open)."""
         cfg, p = self.cfg, self.p
         T0 = np.asarray(T_obj_gripper, dtype=np.float64)
-        q0 = MAX_HALF_OPENING if width is None or not np.isfinite(width) else min(MAX_HALF_OPENING, 0.5 * float(width) + 0.5 * cfg.pre_open_margin)
+        q0 = self.start_opening(width)
         if self.penetration(T0, q0) > cfg.penetration_tolerance:
             return TrialResult(False, "initial_collision")
         p.setGravity(0, 0, 0)
@@ -191,28 +239,37 @@ class GraspSimulator:
             return TrialResult(False, "no_contact", width_closed)
         if not (left and right) or width_closed < cfg.min_closed_width:
             return TrialResult(False, "slipped_closing", width_closed)
+        margin = self._tip_margin()
+        if cfg.min_tip_margin > 0 and not margin >= cfg.min_tip_margin:
+            return TrialResult(False, "slipped_closing", width_closed, margin)
         fail = self._shake(T0) if cfg.protocol == "shake" else self._lift(T0)
         if fail is not None:
-            return TrialResult(False, fail, width_closed)
+            return TrialResult(False, fail, width_closed, margin)
         if self._touching(LEFT_FINGER) and self._touching(RIGHT_FINGER) and self._opening() >= cfg.min_closed_width:
-            return TrialResult(True, "success", width_closed)
-        return TrialResult(False, "dropped_shaking" if cfg.protocol == "shake" else "dropped_lifting", width_closed)
+            return TrialResult(True, "success", width_closed, margin)
+        return TrialResult(False, "dropped_shaking" if cfg.protocol == "shake" else "dropped_lifting", width_closed, margin)
 
-    def _shake(self, T0: np.ndarray) -> str | None:
-        from fgcore.transforms import make_transform
+    def _shake_offsets(self) -> list[tuple[list[float], list[float]]]:
+        """The shake trajectory as (position, xyzw quaternion) offsets in the gripper frame, per step."""
         from scipy.spatial.transform import Rotation
 
-        cfg = self.cfg
+        cfg, out = self.cfg, []
         n = cfg.shake_steps
         for k in range(n):
             phase = 2.0 * np.pi * cfg.shake_cycles * (k + 1) / n
-            s = np.sin(phase)
-            off = make_transform(
-                Rotation.from_rotvec([0.0, cfg.shake_angle * np.sin(2 * phase), 0.0]).as_matrix(),
-                [0.0, cfg.shake_amplitude * np.sin(2 * phase), cfg.shake_amplitude * s],
-            )
-            self._set_hand(T0 @ off)
-            self.p.stepSimulation()
+            quat = Rotation.from_rotvec([0.0, cfg.shake_angle * np.sin(2 * phase), 0.0]).as_quat().tolist()
+            out.append(([0.0, cfg.shake_amplitude * np.sin(2 * phase), cfg.shake_amplitude * np.sin(phase)], quat))
+        return out
+
+    def _shake(self, T0: np.ndarray) -> str | None:
+        if not hasattr(self, "_offsets"):
+            self._offsets = self._shake_offsets()
+        p = self.p
+        pos0, quat0 = T0[:3, 3].tolist(), _quat(T0[:3, :3])
+        for k, (dp, dq) in enumerate(self._offsets):
+            pos, quat = p.multiplyTransforms(pos0, quat0, dp, dq)
+            p.changeConstraint(self.hold, pos, quat, maxForce=2000.0)
+            p.stepSimulation()
             if k % 8 == 7 and self._unstable():
                 return "unstable"
         return None

@@ -11,7 +11,7 @@ from fgcore.gripper import ROLL_180, grasp_pose
 from fgcore.sim import LocalRunner, SerialRunner, SimConfig, run_trials, summarize
 from fgcore.sim.decompose import convex_parts
 
-CFG = SimConfig()
+CFG = SimConfig(protocol="shake")  # the ACRONYM-like protocol; lift is tested separately
 
 
 def top_grasp(half_height: float, x: float = 0.0, width: float = 0.04, depth: float = 0.025) -> np.ndarray:
@@ -119,3 +119,17 @@ def test_concave_object_gets_several_parts_and_open_mesh_decomposes():
     assert not open_box.is_watertight
     parts = convex_parts(open_box, **fast)
     assert len(parts) == 1 and np.allclose(trimesh.Trimesh(*parts[0]).bounds, open_box.bounds)
+
+
+@pytest.mark.parametrize("protocol", ["shake", "lift"])
+def test_both_protocols_known_verdicts_and_roll_invariance(box, protocol):
+    cfg = SimConfig(protocol=protocol)
+    T = np.concatenate([top_grasp(0.05), top_grasp(0.05, x=0.09), top_grasp(0.05, depth=0.09)])
+    res = run(box, T, config=cfg)
+    assert [r.reason for r in res] == ["success", "no_contact", "initial_collision"]
+    assert [r.success for r in run(box, T @ ROLL_180, config=cfg)] == [r.success for r in res]
+
+
+def test_lift_rejects_zero_gravity_direction(box):
+    with pytest.raises(FuncGraspError, match="gravity_dir"):
+        run_trials(box, top_grasp(0.05), None, SimConfig(protocol="lift"), SerialRunner(), gravity_dir=(0, 0, 0), progress=False)
