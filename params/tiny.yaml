@@ -23,8 +23,9 @@ infer_geometry:
   figure_views: 1
 fit_primitives:
   n_spheres: 32
-  iterations: 30
+  iterations: 60
   test_iterations: 10
+  max_error: 1.0        # tiny fits are coarse; accept them (never for results)
   n_near: 1500
   n_uniform: 500
   label_points: 1024

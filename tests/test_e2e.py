@@ -40,7 +40,9 @@ def tiny_project(tmp_path_factory) -> Path:
     (dest / "dvc.lock").unlink(missing_ok=True)
     # annotate_source reads ../shared/data in the ACRONYM profile only; the default is procedural.
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}", PYTHONHASHSEED="0")
-    subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
+    git_env = dict(env, GIT_AUTHOR_NAME="e2e", GIT_AUTHOR_EMAIL="e2e@example.invalid", GIT_COMMITTER_NAME="e2e", GIT_COMMITTER_EMAIL="e2e@example.invalid")
+    for cmd in (["git", "init", "-q"], ["git", "add", "-A"], ["git", "commit", "-qm", "e2e snapshot"]):
+        subprocess.run(cmd, cwd=dest, env=git_env, check=True)  # dvclive needs a commit
     res = subprocess.run([str(Path(sys.executable).parent / "dvc"), "repro"], cwd=dest, env=env, capture_output=True, text=True)
     if res.returncode != 0:
         pytest.fail(f"dvc repro failed ({res.returncode}):\n{res.stdout[-4000:]}\n{res.stderr[-4000:]}")
