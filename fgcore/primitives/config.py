@@ -37,17 +37,17 @@ class FitPrimitivesConfig:
     """Weight of the latent-code prior ||z||^2 (auto-decoder regulariser)."""
     radius_reg: float = 1.0e-3
     """Weight pulling each sphere's radius towards its template radius (keeps unused spheres sane)."""
-    iterations: int = 1500
+    iterations: int = 600
     """Optimiser steps of the category fit (decoder and training latents together)."""
     shapes_per_batch: int = 8
     """Training shapes per step."""
     points_per_shape: int = 1024
     """SDF samples per shape per step."""
-    lr: float = 1.0e-3
+    lr: float = 3.0e-3
     """Adam learning rate of the decoder."""
     lr_latent: float = 5.0e-3
     """Adam learning rate of the latent codes."""
-    test_iterations: int = 300
+    test_iterations: int = 150
     """Steps of the frozen-decoder latent fit of each test shape."""
     test_lr: float = 1.0e-2
     """Adam learning rate of the test latent fit."""
@@ -61,6 +61,8 @@ class FitPrimitivesConfig:
     """Std of the small Gaussian surface offsets (normalised); half the near samples."""
     sigma_far: float = 0.03
     """Std of the large Gaussian surface offsets (normalised); the other half."""
+    bandwidth: float = 0.06
+    """Mean Shift bandwidth (normalised) of the stored ``surface_centre`` of each primitive."""
     label_points: int = 4096
     """Surface points per shape labelled with their closest primitive (segmentation data)."""
     max_error: float = 0.03
@@ -94,6 +96,7 @@ class FitPrimitivesConfig:
         check(self.n_uniform >= 16, "n_uniform", "must be >= 16")
         check(self.cube >= 0.5, "cube", "must be >= 0.5 (the normalised bbox half-size)")
         check(self.sigma_near > 0 and self.sigma_far > 0, "sigma_near", "sigmas must be > 0")
+        check(self.bandwidth > 0, "bandwidth", "must be > 0")
         check(self.label_points >= 64, "label_points", "must be >= 64")
         check(self.max_error > 0, "max_error", "must be > 0")
         check(self.min_area >= 0, "min_area", "must be >= 0")
@@ -105,17 +108,17 @@ class FitPrimitivesConfig:
 class TrainSegmentationConfig:
     """The point part-segmentation network predicting primitive labels (paper: modified 3D-GCN)."""
 
-    iterations: int = 1200
+    iterations: int = 400
     """Adam steps (paper profile: 10000)."""
-    batch_size: int = 12
-    """Shapes per step (paper: 12)."""
+    batch_size: int = 8
+    """Shapes per step (paper profile: 12)."""
     lr: float = 5.0e-4
     """Adam learning rate (paper: 0.0005)."""
     n_points: int = 2048
     """Surface points per input cloud (paper: 2048)."""
-    k: int = 16
+    k: int = 10
     """Neighbours of each point in the EdgeConv layers."""
-    width: int = 64
+    width: int = 32
     """Channels of the EdgeConv layers (the global feature has 4x this)."""
     noise: float = 0.004
     """Std of the Gaussian jitter added to training inputs (normalised)."""

@@ -87,11 +87,15 @@ def farthest_point_sampling(points: np.ndarray, n: int) -> np.ndarray:
 
 
 def template_spheres(samples: Sequence[SdfSamples], n_spheres: int, rng: np.random.Generator) -> np.ndarray:
-    """Initial spheres (S, 4) shared by all shapes: farthest-point interior samples, radius = -SDF.
+    """Initial spheres (S, 4) shared by all shapes: a coarse medial sphere packing of the category.
 
-    The interior samples (true SDF < 0) of all training shapes are pooled, so the template is a
-    sphere packing of the category's average occupied volume.
+    The interior samples (true SDF < 0) of all training shapes are pooled; farthest-point
+    sampling picks S well-spread seeds, and each sphere is placed at the deepest pooled point of
+    its seed's Voronoi cell with radius = that depth (-SDF), so spheres start inside the shape and
+    as large as the local thickness allows.
     """
+    from scipy.spatial import cKDTree
+
     pool_pts, pool_r = [], []
     for s in samples:
         inside = s.sdf < 0
@@ -104,16 +108,26 @@ def template_spheres(samples: Sequence[SdfSamples], n_spheres: int, rng: np.rand
     if len(pts) > 20000:
         keep = rng.choice(len(pts), 20000, replace=False)
         pts, rad = pts[keep], rad[keep]
-    idx = farthest_point_sampling(pts, n_spheres)
-    return np.concatenate([pts[idx], np.maximum(rad[idx], 1e-3)[:, None]], axis=1)
+    seeds = farthest_point_sampling(pts, n_spheres)
+    cell = cKDTree(pts[seeds]).query(pts)[1]
+    deepest = np.full(n_spheres, -1)
+    for i in np.argsort(rad, kind="stable"):  # ascending: the deepest point of each cell wins
+        deepest[cell[i]] = i
+    deepest = np.where(deepest < 0, seeds, deepest)
+    return np.concatenate([pts[deepest], np.maximum(rad[deepest], 1e-3)[:, None]], axis=1)
+
+
+RADIUS_TEMPERATURE = 0.02
+"""tau of the radius parametrisation r = tau * softplus(u / tau) (normalised units)."""
 
 
 class SphereDecoder(nn.Module):
     """MLP from a latent code to N_S spheres around a fixed template.
 
     ``forward(z (B, L)) -> (B, S, 4)``: centre = template centre + MLP offset, radius =
-    softplus(MLP + softplus^-1(template radius)). The last layer starts at zero, so every code
-    first decodes to the template.
+    tau * softplus(MLP + softplus^-1(r_template / tau)) with tau = ``RADIUS_TEMPERATURE`` (so a
+    small sphere can still grow: dr/du = sigmoid(.) is not tiny). The last layer starts at zero,
+    so every code first decodes to the template.
     """
 
     def __init__(self, template: np.ndarray, latent_dim: int, hidden: int, layers: int) -> None:
@@ -132,12 +146,12 @@ class SphereDecoder(nn.Module):
         nn.init.zeros_(self.head.bias)
         self.register_buffer("template_centres", torch.tensor(template[:, :3], dtype=torch.float32))
         self.register_buffer("template_radii", torch.tensor(template[:, 3], dtype=torch.float32))
-        self.register_buffer("radius_offset", torch.tensor(inverse_softplus(template[:, 3]), dtype=torch.float32))
+        self.register_buffer("radius_offset", torch.tensor(inverse_softplus(template[:, 3] / RADIUS_TEMPERATURE), dtype=torch.float32))
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         out = self.head(self.body(z)).view(z.shape[0], self.n_spheres, 4)
         centres = self.template_centres + out[..., :3]
-        radii = nn.functional.softplus(out[..., 3] + self.radius_offset)
+        radii = RADIUS_TEMPERATURE * nn.functional.softplus(out[..., 3] + self.radius_offset)
         return torch.cat([centres, radii[..., None]], dim=-1)
 
 
@@ -314,8 +328,12 @@ def save_decoder(path, decoder: SphereDecoder, cfg: FitPrimitivesConfig, object_
         "object_ids": list(object_ids),
         "latents": torch.from_numpy(np.asarray(latents, dtype=np.float32)),
     }
+    import io
+
+    buf = io.BytesIO()  # torch names the zip's root folder after the file: save to a buffer, not to the temp name
+    torch.save(blob, buf)
     with atomic_path(path) as tmp:
-        torch.save(blob, tmp)
+        tmp.write_bytes(buf.getvalue())
 
 
 def load_decoder(path) -> tuple[SphereDecoder, FitPrimitivesConfig, dict]:

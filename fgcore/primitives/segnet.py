@@ -5,7 +5,8 @@ normalised frame (``normalise_cloud``: bbox centre at 0, unit bbox diagonal), so
 mesh in the metric canonical frame and a training mesh are treated alike. Architecture:
 
     knn graph (k, on xyz, computed once) -> EdgeConv(3 -> w) -> EdgeConv(w -> w)
-    -> pointwise MLP to 4w -> global max pool -> per-point head on [xyz, e1, e2, global] -> N_S
+    -> pointwise MLP to 4w -> global max pool -> per-point head on [xyz, e1, e2, global]
+    (4w -> 2w -> N_S)
 
 EdgeConv uses the factorisation W [f_i, f_j - f_i] = (W_a - W_b) f_i + W_b f_j, so the matmuls
 are per point and only a gather + max runs per edge (cheap on a CPU).
@@ -51,10 +52,16 @@ def normalise_cloud(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 
 
 def knn(x: torch.Tensor, k: int) -> torch.Tensor:
-    """(B, N, 3) -> (B, N, k) int64 indices of each point's k nearest points (itself included)."""
-    sq = (x * x).sum(-1)
-    d = sq[:, :, None] - 2.0 * torch.bmm(x, x.transpose(1, 2)) + sq[:, None, :]
-    return d.topk(k, dim=-1, largest=False).indices
+    """(B, N, 3) -> (B, N, k) int64 indices of each point's k nearest points (itself included).
+
+    A k-d tree per cloud (scipy): the graph needs no gradient, and a dense N x N distance matrix
+    with ``topk`` costs ~100x more on a CPU.
+    """
+    from scipy.spatial import cKDTree
+
+    pts = x.detach().cpu().numpy()
+    idx = np.stack([cKDTree(p).query(p, k=k)[1].reshape(len(p), k) for p in pts])
+    return torch.from_numpy(idx.astype(np.int64))
 
 
 def gather_neighbours(f: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -76,7 +83,7 @@ class EdgeConv(nn.Module):
     def forward(self, f: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
         a = self.centre(f) - self.neigh(f)  # (W_a - W_b) f_i + b
         e = a[:, :, None, :] + gather_neighbours(self.neigh(f), idx)  # + W_b f_j
-        return nn.functional.leaky_relu(self.norm(e.amax(dim=2)), 0.2)
+        return nn.functional.leaky_relu(self.norm(e.max(dim=2).values), 0.2)
 
 
 class SegNet(nn.Module):
@@ -89,8 +96,9 @@ class SegNet(nn.Module):
         self.e1 = EdgeConv(3, w)
         self.e2 = EdgeConv(w, w)
         self.point = nn.Sequential(nn.Linear(3 + 2 * w, 4 * w), nn.LeakyReLU(0.2))
+        self.head_local = nn.Linear(3 + 2 * w, 4 * w)
+        self.head_global = nn.Linear(4 * w, 4 * w, bias=False)
         self.head = nn.Sequential(
-            nn.Linear(3 + 2 * w + 4 * w, 4 * w),
             nn.LeakyReLU(0.2),
             nn.Linear(4 * w, 2 * w),
             nn.LeakyReLU(0.2),
@@ -102,8 +110,9 @@ class SegNet(nn.Module):
         f1 = self.e1(x, idx)
         f2 = self.e2(f1, idx)
         local = torch.cat([x, f1, f2], dim=-1)
-        glob = self.point(local).amax(dim=1, keepdim=True).expand(-1, x.shape[1], -1)
-        return self.head(torch.cat([local, glob], dim=-1))
+        glob = self.point(local).max(dim=1).values  # (B, 4w)
+        # Linear on [local, global] without materialising the broadcast concat.
+        return self.head(self.head_local(local) + self.head_global(glob)[:, None, :])
 
 
 def build_segnet(spec: SegNetSpec, seed: int) -> SegNet:
@@ -220,8 +229,12 @@ def save_segnet(path: str | Path, model: SegNet, extra: dict | None = None) -> N
     from fgcore.artifacts import atomic_path
 
     blob = {"state_dict": model.state_dict(), "spec": asdict(model.spec), "config": dict(extra or {})}
+    import io
+
+    buf = io.BytesIO()  # torch names the zip's root folder after the file: save to a buffer, not to the temp name
+    torch.save(blob, buf)
     with atomic_path(path) as tmp:
-        torch.save(blob, tmp)
+        tmp.write_bytes(buf.getvalue())
 
 
 def load_segnet(path: str | Path) -> SegNet:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import trimesh
 
 
@@ -35,10 +34,3 @@ def two_spheres(r: float = 0.03, gap: float = 0.1) -> trimesh.Trimesh:
     a.apply_translation([-gap / 2, 0, 0])
     b.apply_translation([gap / 2, 0, 0])
     return trimesh.util.concatenate([a, b])
-
-
-@pytest.fixture(scope="session")
-def mugs() -> list[trimesh.Trimesh]:
-    """Six small mugs of varied radius/height."""
-    rng = np.random.default_rng(0)
-    return [make_mug(radius=rng.uniform(0.035, 0.05), height=rng.uniform(0.08, 0.12)) for _ in range(6)]

@@ -1,0 +1,20 @@
+"""Fit the category's unsupervised sphere primitives (DualSDF-style auto-decoder) and label surface points."""
+
+from __future__ import annotations
+
+import typer
+
+
+def main(
+    category: str = typer.Option(..., help="category to fit (mug, bowl, bottle)"),
+    params: str = typer.Option("params.yaml", help="params file (sections base and fit_primitives)"),
+    objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table from `augment`"),
+    out: str = typer.Option("", help="output folder (default artifacts/fit_primitives/<category>; replaced atomically)"),
+) -> None:
+    """Make artifacts/fit_primitives/<category>: decoder.pt, primitives/labels/shapes.parquet, metrics.json, PNG."""
+    from fgcore.config import load_stage
+    from fgcore.primitives.config import FitPrimitivesConfig
+    from fgcore.primitives.pipeline import run_fit_primitives
+
+    base, cfg = load_stage(params, "fit_primitives", FitPrimitivesConfig)
+    run_fit_primitives(base, cfg, category, objects, out or f"artifacts/fit_primitives/{category}")
