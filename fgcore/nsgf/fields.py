@@ -10,6 +10,8 @@ features" ablation, and a stand-in when no completion model exists).
 
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 import torch
 from torch.nn import functional as F
@@ -23,7 +25,7 @@ def occupancy_gradient_norm(occupancy_fn, points: torch.Tensor) -> torch.Tensor:
     return g.norm(dim=-1).detach()
 
 
-class _Analytic:
+class _Analytic(abc.ABC):
     """Occupancy sigmoid(-sdf / eps) of an analytic signed distance; fixed features."""
 
     def __init__(self, feature_dim: int = 16, eps: float = 5e-4, feature_seed: int | None = None) -> None:
@@ -34,8 +36,9 @@ class _Analytic:
             g = torch.Generator().manual_seed(feature_seed)
             self._proj = torch.randn(3, feature_dim, generator=g)
 
-    def sdf(self, p: torch.Tensor) -> torch.Tensor:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def sdf(self, p: torch.Tensor) -> torch.Tensor:
+        """(N, 3) points -> (N,) signed distance (negative inside)."""
 
     def occupancy(self, p: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(-self.sdf(p) / self.eps)

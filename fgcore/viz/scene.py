@@ -112,7 +112,7 @@ class SceneWriter:
         key = (int(log_time_ns), topic)
         if key not in self._entities:
             self._entities[key] = []
-            self._add(topic, key, log_time_ns)  # placeholder, replaced by the SceneUpdate at close
+            self._add(topic, key, log_time_ns)  # slot filled with the SceneUpdate at close
         self._entities[key].append(SceneEntity(timestamp=_stamp(log_time_ns), **kwargs))
 
     def transform(self, parent: str, child: str, T_parent_child: np.ndarray, log_time_ns: int = 0, topic: str = "/tf") -> None:
