@@ -6,6 +6,7 @@ each; decoder: transposed convs with skip connections back to R. The last decode
 channels at R^3, concatenated with the input) is the feature grid that the grasp field samples
 trilinearly; a 1x1x1 conv maps it to occupancy logits.
 
+Loss: BCE + soft Dice; the output bias starts at the occupancy prior.
 Targets: the true object's occupancy *in the frame the TSDF was built in* (a voxel is occupied if
 at least ``threshold`` of its 4^3 sub-samples lie inside the mesh), so a network fed with an
 estimated pose learns to put the surface where the observation says it is.
@@ -13,6 +14,7 @@ estimated pose learns to put the surface where the observation says it is.
 
 from __future__ import annotations
 
+import functools
 import logging
 
 import numpy as np
@@ -36,7 +38,7 @@ def _conv(i: int, o: int) -> nn.Sequential:
 class CompletionNet(nn.Module):
     """(B, 2, R, R, R) TSDF -> (logits (B, 1, R, R, R), features (B, 16, R, R, R)); R divisible by 8."""
 
-    def __init__(self, channels: int = 16, features: int = FEATURES):
+    def __init__(self, channels: int = 8, features: int = FEATURES):
         super().__init__()
         c = channels
         self.e1 = nn.Sequential(nn.Conv3d(2, c, 4, 2, 1), nn.ReLU(), _conv(c, c))
@@ -47,6 +49,7 @@ class CompletionNet(nn.Module):
         self.u0 = nn.ConvTranspose3d(c, features, 2, 2)
         self.d0 = nn.Sequential(nn.Conv3d(features + 2, features, 1), nn.ReLU())
         self.out = nn.Conv3d(features, 1, 1)
+        nn.init.constant_(self.out.bias, -3.0)  # start at the occupancy prior (~5 %), not 50 %
         self.channels, self.features = channels, features
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -72,6 +75,14 @@ def fine_occupancy(mesh, scale: float, res: int = 64) -> np.ndarray:
     return occ.reshape(res, res, res).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=4)
+def _subsample_points(res: int, sub: int) -> torch.Tensor:
+    """(res^3 * sub^3, 3) float32 sub-sample points of every voxel (voxel-major) in the normalised cube."""
+    off = (np.arange(sub) + 0.5) / sub - 0.5
+    offs = np.stack(np.meshgrid(off, off, off, indexing="ij"), -1).reshape(-1, 3) / res
+    return torch.from_numpy((voxel_centres(res).reshape(-1, 1, 3) + offs[None]).reshape(-1, 3).astype(np.float32))
+
+
 def target_occupancy(fine: np.ndarray, scale_true: float, T_cam_obj_true: np.ndarray, T_cam_obj: np.ndarray,
                      scale: float, res: int = 32, threshold: float = 0.3, sub: int = 4) -> np.ndarray:
     """(res,)^3 float32 0/1 target occupancy of the true object in the frame of pose (T_cam_obj, scale).
@@ -79,17 +90,16 @@ def target_occupancy(fine: np.ndarray, scale_true: float, T_cam_obj_true: np.nda
     ``fine`` is ``fine_occupancy(mesh, scale_true)``; each target voxel averages ``sub``^3
     trilinear samples of it and is occupied when the average is >= ``threshold``.
     """
-    from scipy import ndimage
-
-    off = (np.arange(sub) + 0.5) / sub - 0.5
-    offs = np.stack(np.meshgrid(off, off, off, indexing="ij"), -1).reshape(-1, 3) / res
-    pts = (voxel_centres(res).reshape(-1, 1, 3) + offs[None]).reshape(-1, 3) * scale
+    pts = _subsample_points(res, sub)  # (res^3 * sub^3, 3) float32 normalised, cached
     T = tf.invert(T_cam_obj_true) @ T_cam_obj
-    p_true = tf.apply(T, pts) / scale_true  # normalised true frame
-    F = fine.shape[0]
-    idx = (p_true + 0.5) * F - 0.5
-    vals = ndimage.map_coordinates(fine, idx.T, order=1, mode="constant", cval=0.0)
-    frac = vals.reshape(-1, len(offs)).mean(1)
+    # normalised (pose frame) -> metric -> camera -> true metric -> true normalised, as one affine map
+    M = torch.from_numpy((T[:3, :3] * (scale / scale_true)).astype(np.float32))
+    b = torch.from_numpy((T[:3, 3] / scale_true).astype(np.float32))
+    p_true = pts @ M.T + b
+    g = (2.0 * p_true[:, [2, 1, 0]]).reshape(1, 1, 1, -1, 3)
+    vals = nn.functional.grid_sample(torch.from_numpy(np.ascontiguousarray(fine, np.float32))[None, None], g,
+                                     mode="bilinear", padding_mode="zeros", align_corners=False).reshape(-1).numpy()
+    frac = vals.reshape(-1, sub ** 3).mean(1)
     return (frac >= threshold).astype(np.float32).reshape(res, res, res)
 
 
@@ -107,12 +117,20 @@ def voxel_iou(prob: np.ndarray, target: np.ndarray) -> float:
     return float((p & t).sum() / union) if union else float("nan")
 
 
+def soft_dice_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """1 - soft Dice of sigmoid(logits) and the 0/1 target, averaged over the batch (rewards overlap,
+    so the network cannot settle on the all-empty grid of an imbalanced target)."""
+    p = torch.sigmoid(logits).flatten(1)
+    t = target.flatten(1)
+    return (1 - (2 * (p * t).sum(1) + 1) / (p.sum(1) + t.sum(1) + 1)).mean()
+
+
 def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, iterations: int = 300,
-                         batch_size: int = 8, channels: int = 16, lr: float = 2e-3, flip: bool = True,
-                         live=None, log_every: int = 10) -> CompletionNet:
+                         batch_size: int = 6, channels: int = 8, lr: float = 3e-3, flip: bool = True,
+                         pos_weight: float = 3.0, live=None, log_every: int = 10) -> CompletionNet:
     """Train ``CompletionNet`` on (M, 2, R, R, R) float16/32 volumes and (M, R, R, R) 0/1 targets.
 
-    BCE on logits, Adam with cosine decay. ``flip`` mirrors y (the canonical frame's y -> -y is a
+    BCE on logits (occupied voxels weighted by ``pos_weight``) + soft Dice, Adam with cosine decay. ``flip`` mirrors y (the canonical frame's y -> -y is a
     symmetry of every category's distribution: mugs have the handle along +x). ``live`` (dvclive)
     gets train/loss and train/voxel_iou every ``log_every`` iterations.
     """
@@ -125,7 +143,7 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
     model = CompletionNet(channels)
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations)
-    loss_fn = nn.BCEWithLogitsLoss()
+    loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor(float(pos_weight)))
     run_loss, run_iou = 0.0, 0.0
     for it in trange(iterations, desc="train_completion", mininterval=5):
         idx = rng.integers(0, len(volumes), batch_size)
@@ -134,7 +152,7 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
         if flip and rng.random() < 0.5:
             x, y = x.flip(3), y.flip(3)
         logits, _ = model(x)
-        loss = loss_fn(logits, y)
+        loss = loss_fn(logits, y) + soft_dice_loss(logits, y)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -142,7 +160,7 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
         with torch.no_grad():
             p, t = logits > 0, y > 0.5
             run_iou += float((p & t).sum() / max(int((p | t).sum()), 1))
-        run_loss += float(loss)
+        run_loss += float(loss.detach())
         if (it + 1) % log_every == 0:
             if live is not None:
                 live.log_metric("train/loss", run_loss / log_every)

@@ -11,7 +11,7 @@ from fgcore.config import check
 class SynthViewsConfig:
     """Extra training views rendered here from the training meshes (added to the render stage's)."""
 
-    views_per_object: int = 8
+    views_per_object: int = 3
     """Extra views per training object (0: only the render stage's views)."""
     distance_range: tuple[float, ...] = (0.5, 0.95)
     """Camera distance to the object (m), as the render stage's default."""
@@ -34,13 +34,13 @@ class SynthViewsConfig:
 class TrainPoseConfig:
     """Category-level pose estimator training (``fgcore.geometry.pose``)."""
 
-    iterations: int = 1500
+    iterations: int = 400
     """Adam iterations."""
     batch_size: int = 32
     """Views per batch."""
-    n_points: int = 512
+    n_points: int = 256
     """Points sampled from each partial cloud."""
-    width: int = 128
+    width: int = 64
     """PointNet width (per-point features 2 * width)."""
     lr: float = 0.001
     """Initial learning rate (cosine decay)."""
@@ -72,13 +72,16 @@ class TrainCompletionConfig:
     """TSDF / occupancy grid resolution over the normalised cube (multiple of 8)."""
     trunc_voxels: float = 3.0
     """TSDF truncation (voxels)."""
-    channels: int = 16
+    channels: int = 8
     """Base channels of the 3D U-Net."""
-    iterations: int = 400
+    iterations: int = 100
     """Adam iterations."""
-    batch_size: int = 8
+    batch_size: int = 6
     """Volumes per batch."""
-    lr: float = 0.002
+    lr: float = 0.003
+    """Initial learning rate (cosine decay)."""
+    pos_weight: float = 3.0
+    """BCE weight of occupied voxels (they are 3-15 % of the cube)."""
     """Initial learning rate (cosine decay)."""
     occupancy_threshold: float = 0.25
     """A target voxel is occupied when this share of its 2^3 sub-samples is inside the mesh."""
@@ -90,7 +93,9 @@ class TrainCompletionConfig:
     """... translation (m, per axis Gaussian sigma)."""
     perturb_scale: float = 0.08
     """... relative scale (Gaussian sigma)."""
-    variants: tuple[str, ...] = ("true", "estimated", "perturbed")
+    max_views: int = 150
+    """Training views used (evenly spaced over the train set; 0 = all): the data step costs ~0.3 s a view."""
+    variants: tuple[str, ...] = ("truth", "estimated", "perturbed")
     """Poses each training view is canonicalised with."""
     synth: SynthViewsConfig = SynthViewsConfig()
     """Extra rendered training views (keep equal to train_pose.synth to reuse the same views)."""
@@ -102,9 +107,11 @@ class TrainCompletionConfig:
         check(self.iterations >= 1, "iterations", "must be >= 1")
         check(self.batch_size >= 1, "batch_size", "must be >= 1")
         check(self.lr > 0, "lr", "must be > 0")
+        check(self.pos_weight > 0, "pos_weight", "must be > 0")
         check(0 < self.occupancy_threshold <= 1, "occupancy_threshold", "must be in (0, 1]")
+        check(self.max_views >= 0, "max_views", "must be >= 0")
         check(self.fine_resolution >= self.resolution, "fine_resolution", "must be >= resolution")
-        check(len(self.variants) >= 1 and set(self.variants) <= {"true", "estimated", "perturbed"}, "variants", "must be a non-empty subset of [true, estimated, perturbed]")
+        check(len(self.variants) >= 1 and set(self.variants) <= {"truth", "estimated", "perturbed"}, "variants", "must be a non-empty subset of [truth, estimated, perturbed]")
 
 
 @dataclass(frozen=True)

@@ -23,10 +23,10 @@ import numpy as np
 import torch
 
 from fgcore.artifacts import atomic_path
-from fgcore.errors import ArtifactError, FuncGraspError
+from fgcore.errors import ArtifactError
 from fgcore.geometry import mise as mise_mod
 from fgcore.geometry.completion import complete
-from fgcore.geometry.pose import check_cloud, estimate_pose
+from fgcore.geometry.pose import BadViewError, check_cloud, estimate_pose
 from fgcore.geometry.tsdf import fuse, tsdf_volume
 
 
@@ -112,7 +112,7 @@ class ShapeField:
         return cls(occ, feat, scale, T_cam_obj, **kw)
 
     @classmethod
-    def from_view(cls, view, pose_model, completion_model, *, n_points: int = 512, min_points: int = 50,
+    def from_view(cls, view, pose_model, completion_model, *, n_points: int = 256, min_points: int = 50,
                   res: int = 32, trunc_voxels: float = 3.0) -> "ShapeField":
         """Pose estimate on ``view.partial_cloud()``, TSDF in that frame, completion.
 
@@ -120,29 +120,33 @@ class ShapeField:
         """
         name = f"view {getattr(view, 'view_id', '?')}"
         if view.mask is None or not np.asarray(view.mask).any():
-            raise FuncGraspError(f"{name}: empty object mask")
+            raise BadViewError(f"{name}: empty object mask", "empty mask")
         depth = np.asarray(view.depth)
         if np.isnan(depth[np.asarray(view.mask)]).any():
-            raise FuncGraspError(f"{name}: NaN depth inside the object mask")
+            raise BadViewError(f"{name}: NaN depth inside the object mask", "NaN")
         cloud = check_cloud(view.partial_cloud(), min_points, name)
         T, s = estimate_pose(pose_model, cloud, n_points)
         if not (np.isfinite(T).all() and np.isfinite(s) and s > 0):
-            raise FuncGraspError(f"{name}: pose estimate is not finite")
+            raise BadViewError(f"{name}: pose estimate is not finite", "pose not finite")
         vol = tsdf_volume(depth, view.mask, view.K, T, s, res, trunc_voxels)
         T_true = getattr(view, "T_cam_obj", None)
         return cls.from_volume(vol, completion_model, s, T, T_cam_obj_true=T_true)
 
     @classmethod
     def from_mesh(cls, mesh, completion_model, rng: np.random.Generator, *, n_views: int = 1,
-                  res: int = 32, trunc_voxels: float = 3.0, width: int = 160, height: int = 120) -> "ShapeField":
-        """Render ``n_views`` table-top views of a canonical ``mesh`` (e.g. the source object),
-        build the TSDFs with the *true* pose and scale, fuse them and complete."""
+                  res: int = 32, trunc_voxels: float = 3.0, K: np.ndarray | None = None, width: int = 640,
+                  height: int = 480) -> "ShapeField":
+        """Render ``n_views`` table-top views of a canonical ``mesh`` (e.g. the source object) with
+        the render stage's default camera (``K`` None), build the TSDFs with the *true* pose and
+        scale, fuse them and complete."""
+        from fgcore.geometry.data import DEFAULT_K
         from fgcore.geometry.synth import render_table_view
 
         s = float(np.linalg.norm(mesh.extents))
+        K = DEFAULT_K if K is None else K
         vols = []
         for _ in range(n_views):
-            v = render_table_view(mesh, rng, width=width, height=height)
+            v = render_table_view(mesh, rng, K=K, width=width, height=height, distance=(0.5, 0.95), elevation_deg=(20.0, 65.0))
             vols.append(tsdf_volume(v.depth, v.mask, v.K, v.T_cam_obj, s, res, trunc_voxels))
         return cls.from_volume(fuse(vols), completion_model, s, np.eye(4), T_cam_obj_true=np.eye(4), scale_true=s)
 

@@ -29,6 +29,14 @@ SYMMETRIC = {"mug": False, "bowl": True, "bottle": True}
 """Categories whose rotation about the canonical z axis is ambiguous."""
 
 
+class BadViewError(FuncGraspError):
+    """A view the geometry cannot use; ``reason`` is a short key for counting failures."""
+
+    def __init__(self, message: str, reason: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
 def is_symmetric(category: str) -> bool:
     """True for categories compared only by their up axis (bowl, bottle); unknown ones are not."""
     return SYMMETRIC.get(category, False)
@@ -37,7 +45,7 @@ def is_symmetric(category: str) -> bool:
 class PoseNet(nn.Module):
     """PointNet: (B, N, 3) normalised points + (B, 3) view ray -> (B, 10) raw pose outputs."""
 
-    def __init__(self, width: int = 128):
+    def __init__(self, width: int = 64):
         super().__init__()
         self.point_mlp = nn.Sequential(
             nn.Conv1d(3, width // 2, 1), nn.ReLU(), nn.Conv1d(width // 2, width, 1), nn.ReLU(),
@@ -112,6 +120,8 @@ class PoseErrors:
     rot_deg: np.ndarray
     trans_cm: np.ndarray
     scale_pct: np.ndarray
+    up_deg: np.ndarray | None = None
+    """Angle between the estimated and true up axes (deg): the tilt part, for every category."""
 
     def summary(self) -> dict:
         """Means, medians and the share within 5 deg and 5 cm (``within_5deg_5cm``)."""
@@ -120,6 +130,7 @@ class PoseErrors:
                 "trans_cm_mean": float(np.mean(self.trans_cm)), "trans_cm_median": float(np.median(self.trans_cm)),
                 "scale_pct_mean": float(np.mean(self.scale_pct)), "within_5deg_5cm": float(np.mean(ok)),
                 "within_10deg_2cm": float(np.mean((self.rot_deg <= 10) & (self.trans_cm <= 2))),
+                "up_deg_mean": float(np.mean(self.up_deg)) if self.up_deg is not None else None,
                 "n_views": int(len(self.rot_deg))}
 
 
@@ -129,25 +140,26 @@ def pose_errors(T: np.ndarray, s: np.ndarray, T_true: np.ndarray, s_true: np.nda
     rot = rotation_error_deg(T[:, :3, :3], T_true[:, :3, :3], symmetric)
     trans = 100 * np.linalg.norm(T[:, :3, 3] - T_true[:, :3, 3], axis=1)
     scale = 100 * np.abs(np.asarray(s) / np.asarray(s_true) - 1)
-    return PoseErrors(rot, trans, scale)
+    up = rotation_error_deg(T[:, :3, :3], T_true[:, :3, :3], True)
+    return PoseErrors(rot, trans, scale, up)
 
 
 def check_cloud(cloud: np.ndarray, min_points: int, name: str) -> np.ndarray:
     """Return ``cloud`` as (N, 3) float64 or raise ``FuncGraspError`` naming the view ``name``."""
     cloud = np.asarray(cloud, dtype=np.float64)
     if cloud.ndim != 2 or cloud.shape[1:] != (3,):
-        raise FuncGraspError(f"{name}: partial cloud must be (N, 3), got {cloud.shape}")
+        raise BadViewError(f"{name}: partial cloud must be (N, 3), got {cloud.shape}", "bad shape")
     if not np.isfinite(cloud).all():
-        raise FuncGraspError(f"{name}: partial cloud has {int((~np.isfinite(cloud)).any(1).sum())} NaN/inf points")
+        raise BadViewError(f"{name}: partial cloud has {int((~np.isfinite(cloud)).any(1).sum())} NaN/inf points", "NaN")
     if len(cloud) == 0:
-        raise FuncGraspError(f"{name}: empty partial cloud (empty mask or no valid depth)")
+        raise BadViewError(f"{name}: empty partial cloud (empty mask or no valid depth)", "empty cloud")
     if len(cloud) < min_points:
-        raise FuncGraspError(f"{name}: partial cloud has {len(cloud)} points, need >= {min_points}")
+        raise BadViewError(f"{name}: partial cloud has {len(cloud)} points, need >= {min_points}", "too few points")
     return cloud
 
 
 @torch.no_grad()
-def estimate_pose(model: PoseNet, cloud: np.ndarray, n_points: int = 512, seed: int = 0) -> tuple[np.ndarray, float]:
+def estimate_pose(model: PoseNet, cloud: np.ndarray, n_points: int = 256, seed: int = 0) -> tuple[np.ndarray, float]:
     """One cloud (N, 3) camera frame -> (T_cam_obj (4, 4) rigid, s (m)); deterministic for a seed."""
     pts, c, r = normalise_cloud(cloud, n_points, np.random.default_rng(seed))
     ray = c / np.linalg.norm(c)
@@ -190,8 +202,8 @@ def make_batch(samples: list[dict], idx: np.ndarray, n_points: int, rng: np.rand
             "s": torch.tensor(ss, dtype=torch.float32)}
 
 
-def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: int = 1500, batch_size: int = 32,
-                   n_points: int = 512, width: int = 128, lr: float = 1e-3, aug_deg: float = 15.0,
+def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: int = 600, batch_size: int = 32,
+                   n_points: int = 256, width: int = 64, lr: float = 1e-3, aug_deg: float = 15.0,
                    jitter: float = 0.001, live=None, log_every: int = 50) -> PoseNet:
     """Train a ``PoseNet`` on samples (dicts: cloud (M, 3) camera m, T_cam_obj (4, 4), scale s).
 
@@ -217,7 +229,7 @@ def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: 
         loss.backward()
         opt.step()
         sched.step()
-        running += float(loss)
+        running += float(loss.detach())
         if (it + 1) % log_every == 0:
             if live is not None:
                 live.log_metric("train/loss", running / log_every)
@@ -227,7 +239,7 @@ def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: 
     return model
 
 
-def evaluate_pose(model: PoseNet, samples: list[dict], symmetric: bool, n_points: int = 512) -> PoseErrors:
+def evaluate_pose(model: PoseNet, samples: list[dict], symmetric: bool, n_points: int = 256) -> PoseErrors:
     """Pose errors of ``model`` on samples (dicts as in ``train_pose_net``)."""
     Ts, ss = zip(*[estimate_pose(model, smp["cloud"], n_points) for smp in samples]) if samples else ((), ())
     return pose_errors(np.array(Ts).reshape(-1, 4, 4), np.array(ss), np.array([smp["T_cam_obj"] for smp in samples]).reshape(-1, 4, 4),

@@ -78,7 +78,7 @@ def _records(views, objects, min_points: int) -> tuple[list[dict], int]:
 
 
 def run_train_pose(base: BaseConfig, cfg: TrainPoseConfig, category: str, objects_path, views_path, out_dir: Path,
-                   train_objects=None, test_objects=None) -> dict:
+                   train_objects=None, test_objects=None, root=".") -> dict:
     """Train the pose estimator of ``category``; write model.pt, metrics.json, dvclive/ into ``out_dir``.
 
     ``train_objects`` / ``test_objects`` (lists of ``ObjectRecord``) override loading from
@@ -86,8 +86,8 @@ def run_train_pose(base: BaseConfig, cfg: TrainPoseConfig, category: str, object
     """
     torch.set_num_threads(base.threads)
     seed = stage_seed(base, "geometry_views", category)
-    tr = train_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "train"), category, "train", objects_path)
-    te = test_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "test"), category, "test", objects_path)
+    tr = train_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "train", root), category, "train", objects_path)
+    te = test_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "test", root), category, "test", objects_path)
     t0 = time.perf_counter()
     train_views, train_src = gdata.view_set(tr, views_path, category, "train", cfg.synth, seed)
     train, skipped = _records(train_views, tr, cfg.min_points)
@@ -123,10 +123,10 @@ def perturb(T: np.ndarray, s: float, rng: np.random.Generator, rot_deg: float, t
 
 
 def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, variants, seed: int, min_points: int = 50,
-                        n_points: int = 512):
+                        n_points: int = 256):
     """TSDF volumes (M, 2, R, R, R) float16, targets (M, R, R, R) uint8, and per-example variant names.
 
-    Each view is canonicalised with each of ``variants``: "true" (ground-truth pose), "estimated"
+    Each view is canonicalised with each of ``variants``: "truth" (ground-truth pose), "estimated"
     (``pose_model``), "perturbed" (true pose + noise of ``cfg.perturb_*``).
     """
     from tqdm import tqdm
@@ -145,7 +145,7 @@ def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, 
             fine[obj.object_id] = comp.fine_occupancy(obj.mesh, obj.scale, cfg.fine_resolution)
         T_true, s_true = v.T_cam_obj, obj.scale
         for name in variants:
-            if name == "true":
+            if name == "truth":
                 T, s = T_true, s_true
             elif name == "estimated":
                 T, s = gpose.estimate_pose(pose_model, cloud, n_points, seed=i)
@@ -160,35 +160,37 @@ def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, 
 
 
 def run_train_completion(base: BaseConfig, cfg: TrainCompletionConfig, category: str, objects_path, views_path,
-                         pose_model_path, out_dir: Path, train_objects=None, test_objects=None) -> dict:
+                         pose_model_path, out_dir: Path, train_objects=None, test_objects=None, root=".") -> dict:
     """Train the completion network of ``category``; write model.pt, metrics.json, dvclive/."""
     torch.set_num_threads(base.threads)
     seed = stage_seed(base, "geometry_views", category)
     pose_model, pose_blob = load_pose_model(pose_model_path)
-    n_points = int(pose_blob["config"].get("n_points", 512))
-    tr = train_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "train"), category, "train", objects_path)
-    te = test_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "test"), category, "test", objects_path)
+    n_points = int(pose_blob["config"].get("n_points", 256))
+    tr = train_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "train", root), category, "train", objects_path)
+    te = test_objects or gdata.require_objects(gdata.load_objects(objects_path, category, "test", root), category, "test", objects_path)
     t0 = time.perf_counter()
     views, train_src = gdata.view_set(tr, views_path, category, "train", cfg.synth, seed)
+    if cfg.max_views and len(views) > cfg.max_views:
+        views = [views[i] for i in np.linspace(0, len(views) - 1, cfg.max_views).round().astype(int)]
     X, Y, _ = completion_examples(views, tr, pose_model, cfg, cfg.variants, stage_seed(base, "train_completion", "data", category), n_points=n_points)
     del views
     test_views, test_src = gdata.view_set(te, views_path, category, "test", cfg.synth, seed + 1)
-    Xt, Yt, names_t = completion_examples(test_views, te, pose_model, cfg, ("estimated", "true"), 0, n_points=n_points)
+    Xt, Yt, names_t = completion_examples(test_views, te, pose_model, cfg, ("estimated", "truth"), 0, n_points=n_points)
     del test_views
     t_data = time.perf_counter() - t0
     log.info("train_completion %s: %d train volumes (%s), %d test volumes", category, len(X), train_src, len(Xt))
     live = _live(out_dir)
     t0 = time.perf_counter()
     model = comp.train_completion_net(X, Y, stage_seed(base, "train_completion", category), cfg.iterations, cfg.batch_size,
-                                      cfg.channels, cfg.lr, live=live)
+                                      cfg.channels, cfg.lr, pos_weight=cfg.pos_weight, live=live)
     t_train = time.perf_counter() - t0
-    ious = {"estimated": [], "true": []}
+    ious = {"estimated": [], "truth": []}
     for x, y, name in zip(Xt, Yt, names_t):
         prob, _ = comp.complete(model, x.astype(np.float32))
         ious[name].append(comp.voxel_iou(prob, y))
     train_iou = [comp.voxel_iou(comp.complete(model, x.astype(np.float32))[0], y) for x, y in zip(X[:32], Y[:32])]
     metrics = {"test_voxel_iou_estimated_pose": float(np.nanmean(ious["estimated"])) if ious["estimated"] else None,
-               "test_voxel_iou_true_pose": float(np.nanmean(ious["true"])) if ious["true"] else None,
+               "test_voxel_iou_true_pose": float(np.nanmean(ious["truth"])) if ious["truth"] else None,
                "train_voxel_iou_subset": float(np.nanmean(train_iou)) if train_iou else None,
                "n_train_volumes": int(len(X)), "n_test_views": int(len(Xt) // 2),
                "train_views_source": train_src, "test_views_source": test_src,
