@@ -14,10 +14,11 @@ train_pose:
   iterations: 30
   synth: {views_per_object: 1}
 train_completion:
-  iterations: 10
+  iterations: 60
   max_views: 24
   synth: {views_per_object: 1}
 infer_geometry:
+  threshold: 0.3        # tiny completion nets are under-confident
   n_eval_points: 2000
   n_iou_points: 5000
   figure_views: 1
@@ -31,18 +32,18 @@ fit_primitives:
   label_points: 1024
   plot_instances: 2
 train_segmentation:
-  iterations: 10
+  iterations: 30
   n_points: 512
   eval_every: 5
   log_every: 5
 fit_source:
   targets: {n_surface: 3000}
-  fit: {iterations: 20}
+  fit: {iterations: 100}
   infer: {n_points: 1000}
   sim_grasps: 20
 transfer:
   max_targets: 1
-  max_per_primitive: 2
+  max_per_primitive: 20
   fit: {iterations: 5}
   targets: {n_surface: 2000}
   infer: {n_points: 1000}

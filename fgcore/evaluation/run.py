@@ -65,18 +65,19 @@ def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner,
     targets = read_table(require(transfer_dir / "targets.parquet", f"transfer@{category}"), TARGETS_SCHEMA).to_pylist()
     by_id = {r["object_id"]: r for r in objects.to_pylist()}
     rows: list[dict] = []
-    for t in tqdm([t for t in targets if t["status"] == "ok"], desc=f"evaluate {category}", unit="object"):
+    for t in tqdm(targets, desc=f"evaluate {category}", unit="object"):
         vid, oid = t["view_id"], t["object_id"]
         true_mesh = load_mesh(by_id[oid])
         T_world_cam, T_world_obj = poses[vid]
-        T_cam_obj_est = np.asarray(t["T_cam_obj_est"], dtype=np.float64).reshape(4, 4)
+        T_cam_obj_est = np.asarray(t["T_cam_obj_est"], dtype=np.float64).reshape(4, 4) if t["T_cam_obj_est"] is not None else np.eye(4)
         for method in cfg.methods:
             path = transfer_dir / "grasps" / safe_name(vid) / f"{method}.parquet"
-            if not path.is_file():
-                continue
-            grasps = read_grasps(path)
-            T, w = poses_and_widths(grasps)
-            ranks = np.asarray(grasps.column("rank").to_pylist(), dtype=object)
+            if path.is_file():
+                grasps = read_grasps(path)
+                T, w = poses_and_widths(grasps)
+                ranks = np.asarray(grasps.column("rank").to_pylist(), dtype=object)
+            else:  # the method produced nothing for this target (e.g. its geometry failed)
+                T, w, ranks = np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, dtype=object)
             modes = [m for m in cfg.modes if not (method == "antipodal_cloud" and m == "canonical")]
             for mode in modes:
                 common = {"method": method, "mode": mode, "category": category, "view_id": vid, "object_id": oid, "n_valid": len(T)}

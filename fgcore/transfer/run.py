@@ -73,8 +73,12 @@ class TransferInputs:
 
 
 def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
-    """The first successfully completed view (by view id) of each test object, at most ``max_targets``."""
-    rows = sorted((r for r in geometry.to_pylist() if r["status"] == "ok"), key=lambda r: r["view_id"])
+    """The first view (by view id) of each test object, at most ``max_targets`` objects (sorted ids).
+
+    A view whose geometry failed stays a target: FuncGrasp then has no grasp for that object,
+    which the evaluation counts as a failure (a robot would get nothing either).
+    """
+    rows = sorted(geometry.to_pylist(), key=lambda r: r["view_id"])
     first: dict[str, dict] = {}
     for r in rows:
         first.setdefault(r["object_id"], r)
@@ -99,7 +103,7 @@ def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):
     return prepare_source(mesh, field, model, seg, T[ok], w[ok], cfg, rng)
 
 
-def _antipodal(view, T_cam_obj_est: np.ndarray, cfg, rng):
+def _antipodal(view, T_cam_obj_est: np.ndarray, rng):
     """Baseline (ii) on the view's partial cloud -> (T in the estimated canonical frame, T_cam, w, score)."""
     from fgcore.baselines.antipodal_cloud import AntipodalCloudConfig, sample_antipodal_cloud
     from fgcore.transforms import invert
@@ -134,7 +138,7 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
     geometry = read_table(require(inp.geometry / "geometry.parquet", f"infer_geometry@{category}"), GEOMETRY_SCHEMA)
     targets = choose_targets(geometry, cfg.max_targets)
     if not targets:
-        raise FuncGraspError(f"{inp.geometry / 'geometry.parquet'}: no successfully completed test view to transfer to")
+        raise FuncGraspError(f"{inp.geometry / 'geometry.parquet'}: no test view to transfer to")
     seg = load_segnet(inp.segmentation)
     runner = LocalRunner(processes=base.threads)
     source = _load_source(inp, cfg, seg, make_rng(base, "transfer", category, "source"))
@@ -149,27 +153,32 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
             rng = make_rng(base, "transfer", category, vid)
             record = {"view_id": vid, "object_id": row["object_id"], "category": category, "status": "ok", "error": None,
                       "T_cam_obj_est": row["T_cam_obj_est"], "scale_est": row["scale_est"]}
+            gdir = tmp / "grasps" / name
+            gdir.mkdir(parents=True, exist_ok=True)
+            n_anti = 0
+            if cfg.baselines and vid in views:  # model-free: needs only the view, not the geometry
+                T_ref = np.asarray(row["T_cam_obj_est"], dtype=np.float64).reshape(4, 4) if row["T_cam_obj_est"] is not None else np.eye(4)
+                Ta, Ta_cam, wa, sa = _antipodal(views[vid], T_ref, make_rng(base, "transfer", category, vid, "antipodal"))
+                anti = make_grasps_table(Ta.reshape(-1, 4, 4), wa, object_id=row["object_id"], origin="antipodal_cloud", confidence=sa, rank=np.arange(len(wa)), T_cam_gripper=Ta_cam.reshape(-1, 4, 4))
+                write_grasps(anti, gdir / "antipodal_cloud.parquet")
+                n_anti = len(wa)
             try:
+                if row["status"] != "ok":
+                    raise FuncGraspError(f"geometry failed: {row['error']}")
                 mesh = trimesh.load(Path(row["mesh_path"]), force="mesh", process=False)
                 field = ShapeField.load(Path(row["field_path"]))
                 res = transfer_target(source, mesh, field, seg, cfg, sim_config, runner, rng, object_id=row["object_id"])
             except FuncGraspError as exc:
                 log.warning("target %s failed: %s", vid, exc)
-                rows.append(record | {"status": "failed", "error": str(exc), "n_grasps": 0, "n_fixed_transfer": 0, "n_antipodal_cloud": 0, "stats_json": "{}"})
+                rows.append(record | {"status": "failed", "error": str(exc), "n_grasps": 0, "n_fixed_transfer": 0, "n_antipodal_cloud": n_anti, "stats_json": "{}"})
                 continue
             T_cam_obj = np.asarray(row["T_cam_obj_est"], dtype=np.float64).reshape(4, 4)
-            gdir = tmp / "grasps" / name
-            gdir.mkdir(parents=True, exist_ok=True)
             T, w = poses_and_widths(res.funcgrasp)
             write_grasps(with_camera(res.funcgrasp, T_cam_obj), gdir / "funcgrasp.parquet")
-            n_fixed = n_anti = 0
+            n_fixed = 0
             if res.fixed_transfer is not None:
                 write_grasps(with_camera(res.fixed_transfer, T_cam_obj), gdir / "fixed_transfer.parquet")
                 n_fixed = res.fixed_transfer.num_rows
-                Ta, Ta_cam, wa, sa = _antipodal(views[vid], T_cam_obj, cfg, make_rng(base, "transfer", category, vid, "antipodal"))
-                anti = make_grasps_table(Ta.reshape(-1, 4, 4), wa, object_id=row["object_id"], origin="antipodal_cloud", confidence=sa, rank=np.arange(len(wa)), T_cam_gripper=Ta_cam.reshape(-1, 4, 4))
-                write_grasps(anti, gdir / "antipodal_cloud.parquet")
-                n_anti = len(wa)
             model = NSGF(source.model.cfg)
             model.load_state_dict(res.model_state)
             (tmp / "nsgf").mkdir(exist_ok=True)
