@@ -13,14 +13,9 @@ from pathlib import Path
 import pytest
 import yaml
 
+from fgcore.profiles import merged
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def deep_merge(a: dict, b: dict) -> dict:
-    out = dict(a)
-    for k, v in b.items():
-        out[k] = deep_merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
 
 
 def project_files() -> list[str]:
@@ -35,7 +30,7 @@ def tiny_project(tmp_path_factory) -> Path:
     for rel in project_files():
         (dest / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / rel, dest / rel)
-    params = deep_merge(yaml.safe_load((ROOT / "params.yaml").read_text()), yaml.safe_load((ROOT / "params" / "tiny.yaml").read_text()))
+    params = merged("tiny", ROOT)
     (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     (dest / "dvc.lock").unlink(missing_ok=True)
     # annotate_source reads ../shared/data in the ACRONYM profile only; the default is procedural.
