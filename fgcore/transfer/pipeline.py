@@ -19,6 +19,7 @@ no filtering) and ``antipodal_cloud`` samples model-free antipodal grasps on the
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ import torch
 
 from fgcore import gripper
 from fgcore.config import check
+from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table
 from fgcore.nsgf.fit import FitConfig, fit_nsgf
 from fgcore.nsgf.infer import InferConfig, infer_grasps, sample_surface
@@ -55,6 +57,12 @@ class TransferConfig:
     """Fine-tune from the source NSGF weights (False = ablation A2: train from scratch)."""
     width_from_completion: bool = True
     """Geometry-aware width by search on the completed occupancy (False = ablation A1)."""
+    filter_decomposition_threshold: float = 0.2
+    """CoACD concavity threshold for the completed mesh in the simulator filter: coarser than the
+    evaluation's (sim.decomposition_threshold) because each completed mesh is new (no cache hit)
+    and already coarse (a 32^3 grid); ~3x faster than the default decomposition."""
+    filter_max_hulls: int = 8
+    """At most this many convex parts for the completed mesh in the simulator filter."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40))
@@ -71,6 +79,8 @@ class TransferConfig:
         check(self.max_per_primitive >= 1, "max_per_primitive", "must be >= 1")
         check(self.primitive_points >= 16, "primitive_points", "must be >= 16")
         check(self.max_contact_shift > 0, "max_contact_shift", "must be > 0")
+        check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
+        check(self.filter_max_hulls >= 1, "filter_max_hulls", "must be >= 1")
 
 
 @dataclass
@@ -99,8 +109,6 @@ def field_fns(shape_field):
 
 def infer_config(cfg: TransferConfig) -> InferConfig:
     """The inference config with ablation A1 applied."""
-    import dataclasses
-
     return dataclasses.replace(cfg.infer, width_from_completion=cfg.width_from_completion)
 
 
@@ -133,15 +141,22 @@ class TargetResult:
     fixed_transfer: object | None
     stats: dict
     model_state: dict | None = None
+    centres: np.ndarray | None = None
+    """(S, 3) the target's primitive centres (NaN rows = missing)."""
 
 
-def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *, object_id: str | None = None, progress: bool = False) -> TargetResult:
-    """Transfer the source NSGF to one completed target (metric canonical frame of the estimate)."""
+def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *, object_id: str | None = None, progress: bool = False, centres_tgt: np.ndarray | None = None) -> TargetResult:
+    """Transfer the source NSGF to one completed target (metric canonical frame of the estimate).
+
+    ``centres_tgt`` (S, 3): the target's primitive centres when already known; otherwise they are
+    computed with ``seg_model`` from ``cfg.primitive_points`` surface points.
+    """
     from fgcore.sim import run_trials
 
     times = {}
     t0 = time.perf_counter()
-    centres_tgt = primitive_centres_of(seg_model, mesh, cfg.primitive_points, rng)
+    if centres_tgt is None:
+        centres_tgt = primitive_centres_of(seg_model, mesh, cfg.primitive_points, rng)
     times["s_primitives"] = time.perf_counter() - t0
     closest = closest_fn(mesh)
 
@@ -153,7 +168,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
 
     t = time.perf_counter()
     if cfg.sim_filter and len(moved.T):
-        results = run_trials(mesh, moved.T, moved.width, sim_config, runner, progress=progress)
+        filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls)
+        results = run_trials(mesh, moved.T, moved.width, filter_config, runner, progress=progress)
         ok = np.array([r.success for r in results], dtype=bool)
     else:
         ok = np.ones(len(moved.T), dtype=bool)
@@ -171,15 +187,20 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     f, o, c = field_fns(shape_field)
     model = build_model(source.model.cfg, seed=int(rng.integers(2**31)))
     init = {k: v.clone() for k, v in source.model.state_dict().items()} if cfg.pre_fit else None
+    targets = None
     if ok.any():
-        targets, _ = build_targets(mesh, moved.T[ok], moved.width[ok], np.ones(int(ok.sum()), bool), cfg.targets, rng, where=f"{object_id}: transferred grasps")
-        targets = targets.with_features(f)
-        model, history = fit_nsgf(model, targets, cfg.fit, rng, init_state=init, progress=progress)
+        try:
+            targets, _ = build_targets(mesh, moved.T[ok], moved.width[ok], np.ones(int(ok.sum()), bool), cfg.targets, rng, where=f"{object_id}: transferred grasps")
+        except FuncGraspError as exc:  # survivors whose fingers do not both touch the completed mesh
+            stats["fit_skipped"] = str(exc)
+    if targets is not None:
+        model, history = fit_nsgf(model, targets.with_features(f), cfg.fit, rng, init_state=init, progress=progress)
         stats["fit_loss_first"] = history[0]["total"] if history else None
         stats["fit_loss_last"] = history[-1]["total"] if history else None
-    elif init is not None:
-        model.load_state_dict(init)
-        stats["fit_skipped"] = "no surviving grasp: the source weights are used as they are"
+    else:
+        stats.setdefault("fit_skipped", "no surviving grasp")
+        if init is not None:
+            model.load_state_dict(init)  # nothing to fine-tune on: the source weights as they are
     times["s_finetune"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -195,4 +216,4 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
         stats["n_fixed_transfer"] = int(len(fx.T))
     times["s_total"] = time.perf_counter() - t0
     stats.update(times)
-    return TargetResult(table, fixed, stats, {k: v.detach().clone() for k, v in model.state_dict().items()})
+    return TargetResult(table, fixed, stats, {k: v.detach().clone() for k, v in model.state_dict().items()}, centres_tgt)

@@ -1,0 +1,75 @@
+"""transfer_target end to end on analytic cylinders: a fitted source NSGF moves to a thinner
+target, survives the real simulator and gives ranked grasps on the target surface."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from fgcore import gripper
+from fgcore.nsgf.fields import CylinderField
+from fgcore.nsgf.fit import FitConfig, fit_nsgf
+from fgcore.nsgf.infer import InferConfig, infer_grasps
+from fgcore.nsgf.model import NSGFConfig, build_model
+from fgcore.nsgf.targets import TargetConfig, build_targets
+from fgcore.grasps import poses_and_widths
+from fgcore.sim import SerialRunner, SimConfig
+from fgcore.transfer.pipeline import Source, TransferConfig, transfer_target
+
+SMALL = NSGFConfig(trunk_layers=4, trunk_hidden=64, trunk_out=64, head_layers=3, head_hidden=32)
+
+
+def side_labels(radius, height, n=300, seed=0):
+    """Side grasps across an upright cylinder: successful in its lower half."""
+    rng = np.random.default_rng(seed)
+    th = rng.uniform(0, np.pi, n)
+    z = rng.uniform(-height / 2 + 0.012, height / 2 - 0.012, n)
+    b = np.stack([np.cos(th), np.sin(th), 0 * th], 1)
+    a = np.stack([-np.sin(th), np.cos(th), 0 * th], 1)
+    T = gripper.grasp_pose(np.stack([0 * th, 0 * th, z], 1) - radius * b, a, b, np.full(n, 2 * radius))
+    return T, np.full(n, gripper.MAX_WIDTH), z < 0.0
+
+
+def ring(radius, z_levels=(-0.045, -0.02, 0.0, 0.02, 0.045), k=8):
+    ang = np.linspace(0, 2 * np.pi, k, endpoint=False)
+    return np.array([[radius * np.cos(a), radius * np.sin(a), z] for z in z_levels for a in ang])
+
+
+@pytest.fixture(scope="module")
+def source():
+    torch.set_num_threads(1)
+    r, h = 0.03, 0.12
+    mesh = trimesh.creation.cylinder(radius=r, height=h, sections=64)
+    field = CylinderField(r, h)
+    field.scale = float(np.linalg.norm(mesh.extents))
+    T, w, s = side_labels(r, h)
+    tg, _ = build_targets(mesh, T, w, s, TargetConfig(n_surface=3000), np.random.default_rng(0))
+    model, _ = fit_nsgf(build_model(SMALL, 0), tg.with_features(field.features), FitConfig(iterations=150, lr=1e-3, points_per_iteration=512), np.random.default_rng(1), progress=False)
+    table, _ = infer_grasps(model, mesh, field.features, field.occupancy, field.confidence, InferConfig(n_points=1500), np.random.default_rng(2), scale=field.scale)
+    Ts, ws = poses_and_widths(table)
+    assert len(Ts) > 20, "the source NSGF should give grasps on its own cylinder"
+    return Source(mesh, field, model, ring(r), Ts, ws, T[s], np.full(int(s.sum()), 2 * r))
+
+
+def test_transfer_to_a_thinner_cylinder(source):
+    r, h = 0.025, 0.12
+    mesh = trimesh.creation.cylinder(radius=r, height=h, sections=64)
+    field = CylinderField(r, h)
+    field.scale = float(np.linalg.norm(mesh.extents))
+    cfg = TransferConfig(max_per_primitive=3, fit=FitConfig(iterations=20, lr=1e-4, points_per_iteration=512), targets=TargetConfig(n_surface=2000), infer=InferConfig(n_points=1500))
+    res = transfer_target(source, mesh, field, None, cfg, SimConfig(), SerialRunner(), np.random.default_rng(3), object_id="thin", centres_tgt=ring(r))
+    st = res.stats
+    assert 0 < st["n_selected"] <= 3 * len(ring(r))
+    assert 0 < st["n_transferred"] <= st["n_selected"]
+    assert st["n_survived"] > 0, st  # the simulator keeps side grasps on a 5 cm cylinder
+    T, w = poses_and_widths(res.funcgrasp)
+    assert len(T) > 0
+    c = gripper.contacts(T, w)
+    radial = np.linalg.norm(c[..., :2], axis=-1)
+    assert np.median(np.abs(radial - r)) < 0.004  # fingers on the thinner surface
+    assert sorted(res.funcgrasp.column("rank").to_pylist()) == list(range(len(T)))
+    # the fixed-set baseline moves every successful label
+    assert res.fixed_transfer is not None and 0 < res.fixed_transfer.num_rows <= len(source.labels_T)
+    assert res.centres is not None and res.centres.shape == ring(r).shape
