@@ -56,6 +56,10 @@ def _register() -> None:
             continue
         doc = (module.__doc__ or "").strip().splitlines()
         app.command(info.name, help=fn.__doc__ or (doc[0] if doc else None))(_guard(fn))
+    # Commands that are not DVC stages.
+    from fgcore import predict_cli
+
+    app.command("predict", help=predict_cli.main.__doc__)(_guard(predict_cli.main))
 
 
 def main() -> None:

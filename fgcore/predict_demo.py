@@ -1,0 +1,116 @@
+"""A demo observation for ``funcgrasp predict``: an unseen procedural object on a table, ray cast.
+
+``python -m fgcore.predict_demo <folder> [--category mug] [--seed 987654]`` writes what a user
+would bring: ``depth.npy`` (float32 m), ``depth.png`` (uint16 mm), ``intrinsics.json``,
+``mask.png``, ``T_world_cam.json``, a recording ``recording.mcap`` (``/camera/*`` topics, /tf),
+and, for checking results, ``truth.json`` (T_world_obj) and ``truth_mesh.ply`` (canonical frame).
+The object comes from ``fgcore.dataset.procedural.generate`` with a generator seed the augment
+stage never uses (it seeds by a SHA-256 of the stage and index), so no training shape is it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+WIDTH, HEIGHT = 320, 240
+"""Demo image size (px)."""
+K_DEMO = np.array([[260.0, 0.0, 160.0], [0.0, 260.0, 120.0], [0.0, 0.0, 1.0]])
+"""Demo pinhole intrinsics (px)."""
+
+
+@dataclass
+class DemoScene:
+    """mesh: canonical trimesh; T_world_obj, T_world_cam: (4, 4); depth: (H, W) float32 m;
+    mask: (H, W) bool; K: (3, 3)."""
+
+    mesh: object
+    T_world_obj: np.ndarray
+    T_world_cam: np.ndarray
+    depth: np.ndarray
+    mask: np.ndarray
+    K: np.ndarray
+
+
+def raycast(meshes, T_world_cam: np.ndarray, K: np.ndarray = K_DEMO, width: int = WIDTH, height: int = HEIGHT):
+    """Depth (H, W) float32 m (0 = miss) and (H, W) int64 index of the hit mesh (-1 = miss)
+    of world-frame trimeshes seen by an OpenCV camera at ``T_world_cam`` (open3d ray casting)."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    for m in meshes:
+        scene.add_triangles(o3d.core.Tensor(np.asarray(m.vertices, np.float32)), o3d.core.Tensor(np.asarray(m.faces, np.uint32)))
+    v, u = np.mgrid[0:height, 0:width]
+    d = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones((height, width))], -1).reshape(-1, 3)
+    dirs = d @ np.asarray(T_world_cam)[:3, :3].T  # z component 1 in the camera: t_hit is the depth
+    rays = np.concatenate([np.broadcast_to(T_world_cam[:3, 3], dirs.shape), dirs], 1).astype(np.float32)
+    ans = scene.cast_rays(o3d.core.Tensor(rays))
+    t = ans["t_hit"].numpy().reshape(height, width)
+    geo = ans["geometry_ids"].numpy().reshape(height, width).astype(np.int64)
+    hit = np.isfinite(t)
+    return np.where(hit, t, 0).astype(np.float32), np.where(hit, geo, -1)
+
+
+def demo_scene(category: str = "mug", seed: int = 987654, yaw: float = 0.7) -> DemoScene:
+    """The object (canonical, upright, yawed by ``yaw`` rad) on a 1.2 x 1.0 m table seen from above-front."""
+    import trimesh
+
+    from fgcore.dataset.procedural import generate
+    from fgcore.transforms import look_at, make_transform, rotation_about_z
+
+    mesh = generate(category, np.random.default_rng(seed)).mesh
+    T_world_obj = make_transform(rotation_about_z(yaw), [0.02, -0.01, -mesh.bounds[0, 2]])
+    placed = mesh.copy()
+    placed.apply_transform(T_world_obj)
+    table = trimesh.creation.box([1.2, 1.0, 0.02])
+    table.apply_translation([0, 0, -0.01])
+    h = float(mesh.extents[2])
+    d = 0.35 + 1.2 * float(np.linalg.norm(mesh.extents))
+    T_world_cam = look_at(np.array([0.02, -0.01, 0.0]) + d * np.array([0.72, -0.31, 0.62]), [0.02, -0.01, 0.45 * h])
+    depth, geo = raycast([table, placed], T_world_cam)
+    return DemoScene(mesh, T_world_obj, T_world_cam, depth, geo == 1, K_DEMO.copy())
+
+
+def write_demo(folder: str | Path, scene: DemoScene) -> dict[str, Path]:
+    """Write the demo observation files (module docstring) into ``folder`` -> {name: path}."""
+    from PIL import Image
+
+    from fgcore.views import View, write_views
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    h, w = scene.depth.shape
+    K = scene.K
+    paths = {name: out / f for name, f in (("depth", "depth.npy"), ("depth_png", "depth.png"), ("intrinsics", "intrinsics.json"),
+                                             ("mask", "mask.png"), ("T_world_cam", "T_world_cam.json"), ("mcap", "recording.mcap"),
+                                             ("truth", "truth.json"), ("truth_mesh", "truth_mesh.ply"))}
+    np.save(paths["depth"], scene.depth)
+    Image.fromarray(np.round(scene.depth * 1000).astype(np.uint16)).save(paths["depth_png"])
+    paths["intrinsics"].write_text(json.dumps({"fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2], "cy": K[1, 2], "width": w, "height": h}, indent=1))
+    Image.fromarray(np.where(scene.mask, 255, 0).astype(np.uint8)).save(paths["mask"])
+    paths["T_world_cam"].write_text(json.dumps(scene.T_world_cam.tolist()))
+    write_views(paths["mcap"], [View("demo/0", scene.depth, K, scene.T_world_cam, mask=scene.mask, T_world_obj=scene.T_world_obj)])
+    paths["truth"].write_text(json.dumps({"T_world_obj": scene.T_world_obj.tolist()}))
+    scene.mesh.export(paths["truth_mesh"])
+    return paths
+
+
+def main(argv: list[str] | None = None) -> None:
+    """CLI: ``python -m fgcore.predict_demo <folder> [--category mug] [--seed N]``."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder")
+    ap.add_argument("--category", default="mug", choices=("mug", "bowl", "bottle"))
+    ap.add_argument("--seed", type=int, default=987654)
+    a = ap.parse_args(argv)
+    paths = write_demo(a.folder, demo_scene(a.category, a.seed))
+    print("\n".join(str(p) for p in paths.values()))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
