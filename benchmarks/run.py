@@ -25,6 +25,7 @@ def main(argv: list[str]) -> int:
         t0 = time.perf_counter()
         print(f"== {name}", flush=True)
         module = importlib.import_module(f"benchmarks.{name}")
+        sys.argv = [f"benchmarks/{name}.py"]  # each benchmark parses its own (default) options
         module.main()
         print(f"== {name} done in {time.perf_counter() - t0:.1f} s", flush=True)
     return 0
