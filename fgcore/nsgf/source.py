@@ -105,22 +105,6 @@ def load_labels(grasps_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.nda
     return T, w, np.asarray(s, dtype=bool), oid
 
 
-def load_mesh(path: str | Path):
-    """A triangle mesh from ``path`` (one-line error if missing / empty)."""
-    import trimesh
-
-    path = Path(path)
-    if not path.is_file():
-        raise FuncGraspError(f"{path}: mesh not found")
-    try:
-        mesh = trimesh.load(path, force="mesh", process=False)
-    except Exception as exc:
-        raise FuncGraspError(f"{path}: not a readable mesh ({type(exc).__name__})") from None
-    if len(mesh.faces) == 0:
-        raise FuncGraspError(f"{path}: mesh has no faces")
-    return mesh
-
-
 def split_grasps(n: int, fraction: float, rng: np.random.Generator) -> np.ndarray:
     """(N,) bool: True for the held-out grasps (round(fraction * n), at least 1 when n > 1)."""
     k = min(n - 1, max(1, int(round(fraction * n)))) if n > 1 else 0
@@ -372,6 +356,8 @@ def run_fit_source(category: str, base: BaseConfig, cfg: FitSourceConfig, sim_cf
     torch.set_num_threads(cfg.torch_threads or base.threads)
     source_dir = Path(source_dir)
     grasps_path = require(source_dir / "source_grasps.parquet", f"annotate_source@{category}")
+    from fgcore.dataset.objects import load_mesh
+
     mesh = load_mesh(require(source_dir / "mesh.ply", f"annotate_source@{category}"))
     T, w, s, oid = load_labels(grasps_path)
     field_ = geometry_field_for(mesh, cfg, base, category, completion_path)
