@@ -73,7 +73,8 @@ class TransferInputs:
 
 
 def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
-    """The first view (by view id) of each test object, at most ``max_targets`` objects (sorted ids).
+    """The first view (by view id) of each test object; at most ``max_targets`` objects, evenly
+    spaced over the sorted object ids (so augmented siblings of one base shape do not fill the set).
 
     A view whose geometry failed stays a target: FuncGrasp then has no grasp for that object,
     which the evaluation counts as a failure (a robot would get nothing either).
@@ -83,7 +84,10 @@ def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
     for r in rows:
         first.setdefault(r["object_id"], r)
     chosen = [first[k] for k in sorted(first)]
-    return chosen[:max_targets] if max_targets else chosen
+    if not max_targets or max_targets >= len(chosen):
+        return chosen
+    idx = np.unique(np.round(np.linspace(0, len(chosen) - 1, max_targets)).astype(int))
+    return [chosen[i] for i in idx]
 
 
 def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):

@@ -68,3 +68,15 @@ def test_select_per_primitive_caps_and_is_seeded():
     a = select_per_primitive(pts, centres, 5, np.random.default_rng(1))
     b = select_per_primitive(pts, centres, 5, np.random.default_rng(1))
     assert (a == b).all() and len(a) == 8 and (a >= 20).sum() == 3
+
+
+def test_choose_targets_spreads_over_objects():
+    import pyarrow as pa
+
+    from fgcore.transfer.run import choose_targets
+
+    rows = [{"view_id": f"o{i // 2}/{i % 2}", "object_id": f"o{i // 2}", "status": "ok"} for i in range(20)]
+    picked = choose_targets(pa.Table.from_pylist(rows), 4)
+    assert [r["object_id"] for r in picked] == ["o0", "o3", "o6", "o9"]
+    assert all(r["view_id"].endswith("/0") for r in picked)
+    assert len(choose_targets(pa.Table.from_pylist(rows), 0)) == 10
