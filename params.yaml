@@ -173,7 +173,7 @@ train_segmentation:         # DGCNN-style point segmentation of primitive labels
   log_every: 20
   eval_every: 100
 transfer:                   # NSGF transfer to targets + the two baselines (fgcore/transfer, docs/evaluation.md)
-  max_targets: 4            # test objects per category (one view each); 0 = all
+  max_targets: 4            # test objects per category, evenly spread (one view each); 0 = all
   max_per_primitive: 5      # paper: <= 5 grasps per primitive approximate the source NSGF
   primitive_points: 2048
   sim_filter: true          # false = ablation A3
