@@ -27,7 +27,6 @@ Trained artifacts come from ``artifacts/`` or a bundle folder with the same layo
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import logging
