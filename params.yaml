@@ -127,7 +127,7 @@ infer_geometry:             # per test view pose, mesh, confidence, metrics (fgc
   max_views: 0              # 0 = all test views
   figure_views: 4
 fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/nsgf.md); paper values unless noted
-  geometry: completion      # completion (ShapeField.from_mesh + trained completion net) | mesh (voxelised mesh, zero features)
+  geometry: completion_features   # completion-net features + true-mesh occupancy (default) | completion | mesh (zero features)
   holdout_fraction: 0.2     # label grasps withheld for the held-out metrics
   model: {feature_dim: 16, trunk_layers: 8, trunk_hidden: 128, trunk_out: 128, head_layers: 4, head_hidden: 64, omega_0: 30.0}
   targets: {n_surface: 20000, radius: 0.005, contact_margin: 0.003}

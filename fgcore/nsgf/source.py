@@ -46,9 +46,12 @@ class FitSourceConfig:
     """Dense inference (paper: 5k points)."""
     holdout_fraction: float = 0.2
     """Fraction of the label grasps withheld from the fit for the held-out metrics."""
-    geometry: str = "completion"
-    """``completion`` (ShapeField.from_mesh with the trained completion net) or ``mesh``
-    (voxelised source mesh, zero features: ablation without learned features)."""
+    geometry: str = "completion_features"
+    """``completion_features`` (default): the 16-d features of the trained completion net
+    (ShapeField.from_mesh, as the paper's NSGF input) with the occupancy of the voxelised *true*
+    source mesh for the width search, collision check and confidence (the source mesh is known,
+    and grasps sampled on it must be checked against the same surface); ``completion``: features
+    and occupancy both from the completion net; ``mesh``: voxelised mesh, zero features."""
     field_views: int = 1
     """Rendered views fused for ShapeField.from_mesh."""
     mesh_field_resolution: int = 64
@@ -68,7 +71,7 @@ class FitSourceConfig:
 
     def validate(self) -> None:
         check(0.0 < self.holdout_fraction < 1.0, "holdout_fraction", "must be in (0, 1)")
-        check(self.geometry in ("completion", "mesh"), "geometry", "must be 'completion' or 'mesh'")
+        check(self.geometry in ("completion_features", "completion", "mesh"), "geometry", "must be 'completion_features', 'completion' or 'mesh'")
         check(self.field_views >= 1, "field_views", "must be >= 1")
         check(self.mesh_field_resolution >= 8, "mesh_field_resolution", "must be >= 8")
         check(self.sim_grasps >= 0, "sim_grasps", "must be >= 0")
@@ -340,6 +343,11 @@ def geometry_field_for(mesh, cfg: FitSourceConfig, base: BaseConfig, category: s
                              res=int(ccfg.get("resolution", 32)), trunc_voxels=float(ccfg.get("trunc_voxels", 3.0)))
     if f.feature_grid.shape[0] != cfg.model.feature_dim:
         raise FuncGraspError(f"{path}: completion features have {f.feature_grid.shape[0]} channels, fit_source.model.feature_dim is {cfg.model.feature_dim}")
+    if cfg.geometry == "completion_features":
+        from fgcore.nsgf.fields import mesh_shape_field
+
+        exact = mesh_shape_field(mesh, cfg.mesh_field_resolution, feature_dim=cfg.model.feature_dim)
+        return ShapeField(exact.occupancy_grid, f.feature_grid, f.scale, np.eye(4), T_cam_obj_true=np.eye(4), scale_true=f.scale)
     return f
 
 
