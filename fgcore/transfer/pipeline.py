@@ -36,7 +36,7 @@ from fgcore.nsgf.infer import InferConfig, infer_grasps, sample_surface
 from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
-from fgcore.transfer.surface import closest_fn
+from fgcore.transfer.surface import closest_fn, exit_fn
 
 log = logging.getLogger(__name__)
 
@@ -158,12 +158,12 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     if centres_tgt is None:
         centres_tgt = primitive_centres_of(seg_model, mesh, cfg.primitive_points, rng)
     times["s_primitives"] = time.perf_counter() - t0
-    closest = closest_fn(mesh)
+    closest, exits = closest_fn(mesh), exit_fn(mesh)
 
     t = time.perf_counter()
     left = gripper.contacts(source.T, source.width)[:, 0]
     chosen = select_per_primitive(left, source.centres, cfg.max_per_primitive, rng) if len(left) else np.zeros(0, int)
-    moved = transfer_grasps(source.T[chosen], source.width[chosen], source.centres, centres_tgt, closest, max_contact_shift=cfg.max_contact_shift)
+    moved = transfer_grasps(source.T[chosen], source.width[chosen], source.centres, centres_tgt, closest, exit_fn=exits, max_contact_shift=cfg.max_contact_shift)
     times["s_transfer"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -210,7 +210,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
 
     fixed = None
     if cfg.baselines:
-        fx = transfer_grasps(source.labels_T, source.labels_w, source.centres, centres_tgt, closest, max_contact_shift=cfg.max_contact_shift)
+        fx = transfer_grasps(source.labels_T, source.labels_w, source.centres, centres_tgt, closest, exit_fn=exits, max_contact_shift=cfg.max_contact_shift)
         order = np.argsort(fx.residual, kind="stable")  # non-learned rank: best-landing contacts first
         fixed = make_grasps_table(fx.T[order], fx.width[order], object_id=object_id, origin="fixed_transfer", confidence=-fx.residual[order], rank=np.arange(len(order)))
         stats["n_fixed_transfer"] = int(len(fx.T))

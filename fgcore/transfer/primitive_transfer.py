@@ -90,6 +90,7 @@ def transfer_grasps(
     centres_tgt: np.ndarray,
     closest_fn,
     *,
+    exit_fn=None,
     max_contact_shift: float = 0.02,
     min_normal_gap: float = 0.5,
 ) -> TransferResult:
@@ -105,6 +106,11 @@ def transfer_grasps(
         surface (a correspondence that lands in free space).
     min_normal_gap : keep the source baseline when |n_right - n_left| is below this (parallel
         normals give no antipodal direction).
+    exit_fn : callable (origins, dirs) -> distances to the first surface hit (e.g.
+        ``fgcore.transfer.surface.exit_fn(mesh)``). With it the grasp is anchored at the target
+        point closest to the moved left contact and its width is where a ray from there along the
+        new baseline leaves the solid (right for a wall that the target's shape made thicker or
+        thinner); without it the width is the gap between the two projected contacts.
 
     Returns
     -------
@@ -138,10 +144,16 @@ def transfer_grasps(
     b_new = np.where((gap_norm >= min_normal_gap)[:, None], gap / np.maximum(gap_norm, 1e-12)[:, None], b_old)
     R_align = _rotation_between(b_old, b_new)
     a_new = np.einsum("nij,nj->ni", R_align, T[:, :3, 2])
-    centre = moved.mean(axis=1)
-    width = np.clip(np.sum((q[:, 1] - q[:, 0]) * b_new, axis=1), 0.0, None)
-    fits = width <= gripper.MAX_WIDTH
+    if exit_fn is not None:
+        eps = 5e-4
+        left = q[:, 0]
+        width = exit_fn(left + eps * b_new, b_new) + eps
+        fits = np.isfinite(width) & (width <= gripper.MAX_WIDTH)
+    else:
+        centre = moved.mean(axis=1)
+        width = np.clip(np.sum((q[:, 1] - q[:, 0]) * b_new, axis=1), 0.0, None)
+        fits = width <= gripper.MAX_WIDTH
+        left = centre - 0.5 * width[:, None] * b_new
     dropped["too_wide"] = int((~fits).sum())
-    left = centre - 0.5 * width[:, None] * b_new
     T_new = gripper.grasp_pose(left[fits], a_new[fits], b_new[fits], width[fits])
     return TransferResult(T_new, width[fits], idx[fits], j[fits], shift[fits], dropped)

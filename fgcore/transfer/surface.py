@@ -6,8 +6,7 @@ import numpy as np
 import trimesh
 
 
-def closest_fn(mesh: trimesh.Trimesh):
-    """A callable (K, 3) points -> ((K, 3) closest surface points, (K, 3) outward face normals)."""
+def _scene(mesh: trimesh.Trimesh):
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()
@@ -15,6 +14,30 @@ def closest_fn(mesh: trimesh.Trimesh):
         o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
         o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)),
     )
+    return scene
+
+
+def exit_fn(mesh: trimesh.Trimesh):
+    """A callable ((K, 3) origins, (K, 3) unit directions) -> (K,) distance to the first surface
+    hit (inf when none): from a point just inside a closed mesh, where the ray leaves the solid."""
+    import open3d as o3d
+
+    scene = _scene(mesh)
+
+    def query(origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+        rays = np.concatenate([np.asarray(origins, np.float32).reshape(-1, 3), np.asarray(dirs, np.float32).reshape(-1, 3)], axis=1)
+        if len(rays) == 0:
+            return np.zeros(0)
+        return scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+
+    return query
+
+
+def closest_fn(mesh: trimesh.Trimesh):
+    """A callable (K, 3) points -> ((K, 3) closest surface points, (K, 3) outward face normals)."""
+    import open3d as o3d
+
+    scene = _scene(mesh)
 
     def query(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)

@@ -80,3 +80,17 @@ def test_choose_targets_spreads_over_objects():
     assert [r["object_id"] for r in picked] == ["o0", "o3", "o6", "o9"]
     assert all(r["view_id"].endswith("/0") for r in picked)
     assert len(choose_targets(pa.Table.from_pylist(rows), 0)) == 10
+
+
+def test_width_from_the_exit_ray_follows_a_thicker_target():
+    from fgcore.transfer.surface import exit_fn
+
+    src = trimesh.creation.cylinder(radius=0.02, height=0.1, sections=128)
+    tgt = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=128)
+    T, w = side_grasps(0.02)
+    centres = ring_centres(0.02)
+    res = transfer_grasps(T, w, centres, ring_centres(0.03), closest_fn(tgt), exit_fn=exit_fn(tgt))
+    assert len(res.T) == len(T)
+    np.testing.assert_allclose(res.width, 0.06, atol=1e-3)  # the full diameter of the target
+    c = gripper.contacts(res.T, res.width)
+    np.testing.assert_allclose(np.linalg.norm(c[..., :2], axis=-1), 0.03, atol=1e-3)
