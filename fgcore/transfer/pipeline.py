@@ -63,6 +63,10 @@ class TransferConfig:
     and already coarse (a 32^3 grid); ~3x faster than the default decomposition."""
     filter_max_hulls: int = 8
     """At most this many convex parts for the completed mesh in the simulator filter."""
+    filter_open_start: bool = True
+    """Filter trials start fully open (as ACRONYM's labels and our calibration do) rather than at
+    the transferred width + margin: the completed mesh is a blurred 32^3 surface, and starting
+    just outside it rejects almost every transferred grasp as an initial collision."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40))
@@ -169,7 +173,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     t = time.perf_counter()
     if cfg.sim_filter and len(moved.T):
         filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls)
-        results = run_trials(mesh, moved.T, moved.width, filter_config, runner, progress=progress)
+        results = run_trials(mesh, moved.T, None if cfg.filter_open_start else moved.width, filter_config, runner, progress=progress)
         ok = np.array([r.success for r in results], dtype=bool)
     else:
         ok = np.ones(len(moved.T), dtype=bool)
