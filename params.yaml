@@ -188,3 +188,4 @@ evaluate:                   # simulation on the true meshes (fgcore/evaluation)
   max_scored: 40            # grasps scored per object and method (uniform sample + the best); 0 = all
   methods: [funcgrasp, fixed_transfer, antipodal_cloud]
   modes: [executed, canonical]
+  open_start: true          # gripper fully open at the start (the calibrated protocol); false = start at the predicted width

@@ -41,6 +41,10 @@ class EvaluateConfig:
     modes: tuple[str, ...] = MODES
     """"executed" (through the estimated pose onto the true object at its true pose, with the
     table) and/or "canonical" (against the true canonical mesh)."""
+    open_start: bool = True
+    """Trials start with the gripper fully open, the protocol the simulator was calibrated with
+    against FleX (ACRONYM labels are judged that way); False starts at each grasp's predicted
+    width + sim.pre_open_margin, which makes a wrong width an initial collision."""
 
     def validate(self) -> None:
         check(self.max_scored >= 0, "max_scored", "must be >= 0")
@@ -91,7 +95,7 @@ def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner,
                     table_mask = table_collisions(T_true, w, T_world_obj)
                 else:
                     T_true, table_mask = T, None
-                res = score(true_mesh, T_true, w, idx, sim_config, runner, table_mask)
+                res = score(true_mesh, T_true, None if cfg.open_start else w, idx, sim_config, runner, table_mask)
                 for i, s, r in zip(res.index, res.success, res.reason):
                     rows.append(common | {"grasp_index": int(i), "rank": ranks[i], "success": bool(s), "reason": r})
     return rows
