@@ -32,3 +32,13 @@ def test_look_at_opencv():
     np.testing.assert_allclose(target_cam, [0, 0, 1.0], atol=1e-12)
     up_cam = (invert(T)[:3, :3] @ np.array([0, 0, 1.0]))
     assert up_cam[1] < -0.99  # world up is image up (-y)
+
+
+def test_matrix_to_quat_matches_scipy():
+    from fgcore.transforms import matrix_to_quat
+
+    for R in Rotation.random(50, random_state=1):
+        q = matrix_to_quat(R.as_matrix())
+        ref = R.as_quat()
+        ref = -ref if ref[3] < 0 else ref
+        np.testing.assert_allclose(q, ref, atol=1e-12)

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fgcore.transforms import matrix_to_quat
+
 from fgcore.gripper import FINGERTIP_Z
 from fgcore.sim.config import SimConfig
 from fgcore.sim.hand import LEFT_FINGER, MAX_HALF_OPENING, RIGHT_FINGER, hand_urdf
@@ -81,23 +83,8 @@ class ObjectSpec:
 
 
 def _quat(R: np.ndarray) -> list[float]:
-    """(3, 3) rotation -> [x, y, z, w] (pybullet order), Shepperd's method (no scipy overhead)."""
-    m = R
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
-    q = np.asarray(q, dtype=np.float64)
-    return (q / np.linalg.norm(q)).tolist()
+    """(3, 3) rotation -> [x, y, z, w] (pybullet order)."""
+    return matrix_to_quat(R).tolist()
 
 
 class GraspSimulator:
