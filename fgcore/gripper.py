@@ -116,6 +116,28 @@ def box_surface_points(width: float, spacing: float = 0.006) -> np.ndarray:
     return np.concatenate(out, axis=0)
 
 
+def box_points_with_sides(spacing: float = 0.006) -> tuple[np.ndarray, np.ndarray]:
+    """Box-model surface points at opening 0 and their finger side: (M, 3) points, (M,) side.
+
+    side is 0 for the hand body, -1 / +1 for the left / right finger, so the points at opening w
+    are ``points + side * w / 2 * e_x`` (the finger boxes translate with the opening): one point
+    set serves a whole batch of grasps with different openings.
+    """
+    p0 = box_surface_points(0.0, spacing)
+    p1 = box_surface_points(MAX_WIDTH, spacing)
+    side = np.round((p1[:, 0] - p0[:, 0]) / (0.5 * MAX_WIDTH)).astype(np.float64)
+    return p0, side
+
+
+def box_points_at(T_frame_gripper: np.ndarray, width: np.ndarray, spacing: float = 0.006) -> np.ndarray:
+    """(N, 4, 4) poses and (N,) openings -> (N, M, 3) box-model surface points in that frame."""
+    T = np.asarray(T_frame_gripper, dtype=np.float64).reshape(-1, 4, 4)
+    w = np.clip(np.asarray(width, dtype=np.float64).reshape(-1), 0.0, MAX_WIDTH)
+    p0, side = box_points_with_sides(spacing)
+    local = p0[None] + (side[None, :] * 0.5 * w[:, None])[..., None] * np.array([1.0, 0.0, 0.0])
+    return np.einsum("nij,nmj->nmi", T[:, :3, :3], local) + T[:, None, :3, 3]
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.maximum(n, 1e-12)

@@ -44,3 +44,16 @@ def test_box_model_fingers_at_opening():
     fingers = pts[pts[:, 2] > gripper.HAND_DEPTH + 1e-6]
     assert np.isclose(np.abs(fingers[:, 0]).min(), 0.02)
     assert fingers[:, 2].max() <= gripper.FINGERTIP_Z + 1e-9
+
+
+def test_box_points_at_matches_per_grasp_boxes():
+    from scipy.spatial.transform import Rotation
+
+    from fgcore.transforms import make_transform
+
+    T = make_transform(Rotation.random(4, random_state=0).as_matrix(), np.random.default_rng(0).normal(size=(4, 3)))
+    w = np.array([0.0, 0.02, 0.05, 0.08])
+    batched = gripper.box_points_at(T, w, spacing=0.01)
+    for i in range(4):
+        ref = gripper.box_surface_points(w[i], 0.01) @ T[i, :3, :3].T + T[i, :3, 3]
+        np.testing.assert_allclose(np.sort(batched[i], axis=0), np.sort(ref, axis=0), atol=1e-12)

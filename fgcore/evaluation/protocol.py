@@ -51,13 +51,10 @@ def executed_poses(T_obj_gripper: np.ndarray, T_cam_obj_est: np.ndarray, T_world
 
 def table_collisions(T_obj_gripper: np.ndarray, widths: np.ndarray, T_world_obj: np.ndarray, tolerance: float = 0.002) -> np.ndarray:
     """(N,) bool: the gripper's box model at its opening reaches below the table plane z = 0."""
-    T = np.asarray(T_obj_gripper, dtype=np.float64).reshape(-1, 4, 4)
-    out = np.zeros(len(T), dtype=bool)
-    T_world = T_world_obj @ T
-    for i, (Ti, w) in enumerate(zip(T_world, np.asarray(widths).reshape(-1))):
-        pts = gripper.box_surface_points(float(np.clip(w, 0.0, gripper.MAX_WIDTH)), spacing=0.01)
-        out[i] = (pts @ Ti[:3, :3].T + Ti[:3, 3])[:, 2].min() < -tolerance
-    return out
+    T_world = T_world_obj @ np.asarray(T_obj_gripper, dtype=np.float64).reshape(-1, 4, 4)
+    if len(T_world) == 0:
+        return np.zeros(0, dtype=bool)
+    return gripper.box_points_at(T_world, widths, spacing=0.01)[..., 2].min(axis=1) < -tolerance
 
 
 def scoring_sample(n_valid: int, max_scored: int, rng: np.random.Generator, best: int | None = 0) -> np.ndarray:

@@ -67,18 +67,6 @@ def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> t
     return np.asarray(pts, np.float32), np.asarray(mesh.face_normals[face], np.float32)
 
 
-def gripper_points(spacing: float) -> tuple[np.ndarray, np.ndarray]:
-    """Box-model surface points at opening 0 and their finger side: (M, 3) points, (M,) side.
-
-    side is 0 for the hand body, -1 / +1 for the left / right finger, so the points at opening w
-    are ``points + side * w / 2 * e_x`` (the finger boxes translate with the opening).
-    """
-    p0 = gripper.box_surface_points(0.0, spacing)
-    p1 = gripper.box_surface_points(gripper.MAX_WIDTH, spacing)
-    side = np.round((p1[:, 0] - p0[:, 0]) / (0.5 * gripper.MAX_WIDTH)).astype(np.float64)
-    return p0, side
-
-
 def gripper_collisions(
     T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table_z: float | None, cfg: InferConfig, chunk: int = 256,
     bounds: np.ndarray | None = None,
@@ -99,7 +87,7 @@ def gripper_collisions(
     """
     T = torch.tensor(np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)
     w_open = np.minimum(np.asarray(width, np.float64).reshape(-1) + cfg.pregrasp_margin, gripper.MAX_WIDTH)
-    p0, side = gripper_points(cfg.collision_spacing)
+    p0, side = gripper.box_points_with_sides(cfg.collision_spacing)
     P0 = torch.as_tensor(p0, dtype=torch.float32)
     S = torch.as_tensor(side, dtype=torch.float32)
     half = torch.as_tensor(0.5 * w_open, dtype=torch.float32)

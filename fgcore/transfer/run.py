@@ -91,8 +91,6 @@ def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
 
 
 def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):
-    import trimesh
-
     from fgcore.dataset.objects import load_mesh
     from fgcore.geometry.field import ShapeField
     from fgcore.nsgf.model import load_nsgf
@@ -103,7 +101,6 @@ def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):
     ok = np.array([bool(s) for s in labels.column("success").to_pylist()])
     model, _ = load_nsgf(require(inp.fit_source / "nsgf.pt", "fit_source"))
     field = ShapeField.load(require(inp.fit_source / "field.npz", "fit_source"))
-    assert isinstance(mesh, trimesh.Trimesh)
     return prepare_source(mesh, field, model, seg, T[ok], w[ok], cfg, rng)
 
 
