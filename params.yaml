@@ -99,12 +99,19 @@ train_completion:           # TSDF -> occupancy 3D U-Net (fgcore/geometry/comple
   resolution: 32
   trunc_voxels: 3.0
   channels: 8
-  iterations: 100
+  iterations: 1500          # ~3 min a category on 2 idle cores; test IoU still rises slowly beyond
   batch_size: 6
   lr: 0.003
   pos_weight: 3.0
   occupancy_threshold: 0.25
   fine_resolution: 64
+  out_resolution: 64        # the implicit decoder's occupancy grid (thin walls need > 32)
+  decoder_hidden: 64
+  query_points: 2048        # decoder points per volume and iteration (exact inside labels)
+  point_weight: 1.0
+  n_near: 6000              # near-surface decoder points per object
+  n_uniform: 2000           # uniform decoder points per object (also the reported test IoU)
+  near_sigma: 0.01
   perturb_rot_deg: 8.0
   perturb_trans: 0.01       # m
   perturb_scale: 0.08

@@ -1,15 +1,24 @@
-"""Shape completion: TSDF volume -> occupancy grid + 16-channel feature grid (after Xu et al. 2022).
+"""Shape completion: TSDF volume -> occupancy + 16-channel feature grid (after Xu et al. 2022).
 
 A small 3D U-Net. Input (B, 2, R, R, R): TSDF and observed flag over the normalised canonical cube
 (``fgcore.geometry.tsdf``). Encoder: three stride-2 convolutions (R -> R/8) with a 3x3x3 conv after
 each; decoder: transposed convs with skip connections back to R. The last decoder layer (16
 channels at R^3, concatenated with the input) is the feature grid that the grasp field samples
-trilinearly; a 1x1x1 conv maps it to occupancy logits.
+trilinearly. Two occupancy outputs read it:
 
-Loss: BCE + soft Dice; the output bias starts at the occupancy prior.
-Targets: the true object's occupancy *in the frame the TSDF was built in* (a voxel is occupied if
-at least ``threshold`` of its 4^3 sub-samples lie inside the mesh), so a network fed with an
-estimated pose learns to put the surface where the observation says it is.
+- a 1x1x1 conv to coarse voxel logits at R^3 (an auxiliary loss: BCE + soft Dice against the
+  voxelised target, bias at the occupancy prior);
+- an implicit decoder (Convolutional Occupancy Networks style): an MLP from the trilinearly
+  interpolated feature and the point's normalised coordinates to the occupancy logit at *any*
+  point, trained with BCE on points sampled near the true surface and uniformly in the cube, with
+  exact inside/outside labels. Mug and bowl walls (2.5-9 mm) are thinner than a 32^3 voxel of the
+  normalised cube (5-11 mm), so the voxel head alone loses them; the decoder does not.
+
+``complete`` evaluates the decoder at the voxel centres of an ``out_resolution``^3 grid (default
+64): that probability grid is what ``ShapeField`` interpolates, meshes and differentiates.
+
+Targets are the true object's occupancy *in the frame the TSDF was built in*, so a network fed
+with an estimated pose learns to put the surface where the observation says it is.
 """
 
 from __future__ import annotations
@@ -36,9 +45,12 @@ def _conv(i: int, o: int) -> nn.Sequential:
 
 
 class CompletionNet(nn.Module):
-    """(B, 2, R, R, R) TSDF -> (logits (B, 1, R, R, R), features (B, 16, R, R, R)); R divisible by 8."""
+    """(B, 2, R, R, R) TSDF -> (logits (B, 1, R, R, R), features (B, 16, R, R, R)); R divisible by 8.
 
-    def __init__(self, channels: int = 8, features: int = FEATURES):
+    ``decode(features, points)`` gives occupancy logits at (B, N, 3) normalised points.
+    """
+
+    def __init__(self, channels: int = 8, features: int = FEATURES, decoder_hidden: int = 64, out_resolution: int = 64):
         super().__init__()
         c = channels
         self.e1 = nn.Sequential(nn.Conv3d(2, c, 4, 2, 1), nn.ReLU(), _conv(c, c))
@@ -50,7 +62,10 @@ class CompletionNet(nn.Module):
         self.d0 = nn.Sequential(nn.Conv3d(features + 2, features, 1), nn.ReLU())
         self.out = nn.Conv3d(features, 1, 1)
         nn.init.constant_(self.out.bias, -3.0)  # start at the occupancy prior (~5 %), not 50 %
-        self.channels, self.features = channels, features
+        h = decoder_hidden
+        self.decoder = nn.Sequential(nn.Linear(features + 3, h), nn.ReLU(), nn.Linear(h, h), nn.ReLU(),
+                                     nn.Linear(h, h), nn.ReLU(), nn.Linear(h, 1))
+        self.channels, self.features, self.out_resolution = channels, features, int(out_resolution)
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         a = self.e1(x)
@@ -60,6 +75,13 @@ class CompletionNet(nn.Module):
         a2 = self.d1(torch.cat([self.u1(b2), a], 1))
         feat = self.d0(torch.cat([self.u0(a2), x], 1))
         return self.out(feat), feat
+
+    def decode(self, feat: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
+        """(B, C, R, R, R) features, (B, N, 3) normalised points (x, y, z in the cube) -> (B, N) logits."""
+        g = (2.0 * points[..., [2, 1, 0]])[:, :, None, None, :]  # grid_sample wants (z, y, x) order
+        f = nn.functional.grid_sample(feat, g, mode="bilinear", padding_mode="border", align_corners=False)
+        f = f[:, :, :, 0, 0].transpose(1, 2)  # (B, N, C)
+        return self.decoder(torch.cat([f, 2.0 * points], -1))[..., 0]
 
 
 def fine_occupancy(mesh, scale: float, res: int = 64) -> np.ndarray:
@@ -91,11 +113,8 @@ def target_occupancy(fine: np.ndarray, scale_true: float, T_cam_obj_true: np.nda
     trilinear samples of it and is occupied when the average is >= ``threshold``.
     """
     pts = _subsample_points(res, sub)  # (res^3 * sub^3, 3) float32 normalised, cached
-    T = tf.invert(T_cam_obj_true) @ T_cam_obj
-    # normalised (pose frame) -> metric -> camera -> true metric -> true normalised, as one affine map
-    M = torch.from_numpy((T[:3, :3] * (scale / scale_true)).astype(np.float32))
-    b = torch.from_numpy((T[:3, 3] / scale_true).astype(np.float32))
-    p_true = pts @ M.T + b
+    A = torch.from_numpy(pose_to_true_affine(scale_true, T_cam_obj_true, T_cam_obj, scale))
+    p_true = pts @ A[:, :3].T + A[:, 3]
     g = (2.0 * p_true[:, [2, 1, 0]]).reshape(1, 1, 1, -1, 3)
     vals = nn.functional.grid_sample(torch.from_numpy(np.ascontiguousarray(fine, np.float32))[None, None], g,
                                      mode="bilinear", padding_mode="zeros", align_corners=False).reshape(-1).numpy()
@@ -103,11 +122,61 @@ def target_occupancy(fine: np.ndarray, scale_true: float, T_cam_obj_true: np.nda
     return (frac >= threshold).astype(np.float32).reshape(res, res, res)
 
 
-def complete(model: CompletionNet, volume: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One (2, R, R, R) TSDF -> (occupancy probabilities (R, R, R) float32, features (16, R, R, R) float32)."""
+def complete(model: CompletionNet, volume: np.ndarray, out_resolution: int | None = None,
+             chunk: int = 65536) -> tuple[np.ndarray, np.ndarray]:
+    """One (2, R, R, R) TSDF -> (occupancy probabilities (Q, Q, Q) float32 from the implicit decoder at
+    the voxel centres of a Q^3 grid over the normalised cube, Q = ``out_resolution`` or the model's;
+    features (16, R, R, R) float32)."""
+    q = int(out_resolution or model.out_resolution)
     with torch.no_grad():
-        logits, feat = model(torch.from_numpy(np.ascontiguousarray(volume, np.float32))[None])
-    return torch.sigmoid(logits[0, 0]).numpy(), feat[0].numpy()
+        _, feat = model(torch.from_numpy(np.ascontiguousarray(volume, np.float32))[None])
+        pts = torch.from_numpy(voxel_centres(q).reshape(-1, 3).astype(np.float32))
+        prob = torch.cat([torch.sigmoid(model.decode(feat, c[None])[0]) for c in pts.split(chunk)])
+    return prob.reshape(q, q, q).numpy(), feat[0].numpy()
+
+
+def object_points(mesh, scale: float, rng: np.random.Generator, n_near: int = 6000, n_uniform: int = 2000,
+                  sigma: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """Query points of one canonical mesh for the decoder loss, in its *true normalised* frame.
+
+    Returns ((n_near + n_uniform, 3) float32 points: surface samples plus Gaussian noise (half of
+    them ``sigma``, half ``4 sigma``, normalised units), then uniform points in the cube; and
+    (n_near + n_uniform,) uint8 exact inside labels, open3d ray-parity occupancy).
+    """
+    import open3d as o3d
+    import trimesh
+
+    surf, _ = trimesh.sample.sample_surface(mesh, n_near, seed=int(rng.integers(2**31)))
+    sig = np.where(np.arange(n_near) < n_near // 2, sigma, 4 * sigma)[:, None]
+    near = surf / scale + rng.normal(size=(n_near, 3)) * sig
+    pts = np.concatenate([near, rng.uniform(-0.5, 0.5, (n_uniform, 3))]).astype(np.float32)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
+                        o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
+    occ = scene.compute_occupancy(o3d.core.Tensor((pts * scale).astype(np.float32)), nsamples=3).numpy()
+    return pts, (occ > 0.5).astype(np.uint8)
+
+
+def pose_to_true_affine(scale_true: float, T_cam_obj_true: np.ndarray, T_cam_obj: np.ndarray, scale: float) -> np.ndarray:
+    """(3, 4) float32 [M | b]: pose-frame normalised points x -> true normalised M x + b."""
+    T = tf.invert(T_cam_obj_true) @ T_cam_obj
+    return np.concatenate([T[:3, :3] * (scale / scale_true), (T[:3, 3] / scale_true)[:, None]], 1).astype(np.float32)
+
+
+def true_to_pose(points_true: np.ndarray, affine: np.ndarray) -> np.ndarray:
+    """(N, 3) true normalised points -> the pose frame of ``affine`` ((3, 4) from ``pose_to_true_affine``)."""
+    M, b = affine[:, :3].astype(np.float64), affine[:, 3].astype(np.float64)
+    return ((points_true - b) @ np.linalg.inv(M).T).astype(np.float32)
+
+
+def point_iou(model: CompletionNet, volume: np.ndarray, points: np.ndarray, inside: np.ndarray) -> float:
+    """IoU of decoder occupancy (p >= 0.5) and ``inside`` at (N, 3) normalised points of the volume's frame."""
+    with torch.no_grad():
+        _, feat = model(torch.from_numpy(np.ascontiguousarray(volume, np.float32))[None])
+        pred = model.decode(feat, torch.from_numpy(points)[None])[0].numpy() >= 0
+    t = inside > 0
+    union = (pred | t).sum()
+    return float((pred & t).sum() / union) if union else float("nan")
 
 
 def voxel_iou(prob: np.ndarray, target: np.ndarray) -> float:
@@ -127,12 +196,19 @@ def soft_dice_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
 
 def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, iterations: int = 300,
                          batch_size: int = 6, channels: int = 8, lr: float = 3e-3, flip: bool = True,
-                         pos_weight: float = 3.0, live=None, log_every: int = 10) -> CompletionNet:
+                         pos_weight: float = 3.0, live=None, log_every: int = 10, points=None,
+                         decoder_hidden: int = 64, out_resolution: int = 64, query_points: int = 2048,
+                         point_weight: float = 1.0) -> CompletionNet:
     """Train ``CompletionNet`` on (M, 2, R, R, R) float16/32 volumes and (M, R, R, R) 0/1 targets.
 
-    BCE on logits (occupied voxels weighted by ``pos_weight``) + soft Dice, Adam with cosine decay. ``flip`` mirrors y (the canonical frame's y -> -y is a
-    symmetry of every category's distribution: mugs have the handle along +x). ``live`` (dvclive)
-    gets train/loss and train/voxel_iou every ``log_every`` iterations.
+    Voxel loss: BCE on logits (occupied voxels weighted by ``pos_weight``) + soft Dice. Decoder loss
+    (when ``points`` is given): ``point_weight`` x BCE at ``query_points`` random query points per
+    volume. ``points`` = (obj_points, obj_inside, example_object (M,) int, example_affine (M, 3, 4)):
+    per object (P, 3) true-normalised points and (P,) 0/1 labels (``object_points``), and per
+    example its object and its ``pose_to_true_affine``. Adam with cosine decay. ``flip`` mirrors y
+    (the canonical frame's y -> -y is a symmetry of every category's distribution: mugs have the
+    handle along +x). ``live`` (dvclive) gets train/loss, train/voxel_iou and train/point_iou
+    every ``log_every`` iterations.
     """
     from tqdm import trange
 
@@ -140,32 +216,53 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
         raise FuncGraspError("train_completion: no training volumes")
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    model = CompletionNet(channels)
+    model = CompletionNet(channels, decoder_hidden=decoder_hidden, out_resolution=out_resolution)
     opt = torch.optim.Adam(model.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, iterations)
     loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor(float(pos_weight)))
-    run_loss, run_iou = 0.0, 0.0
+    if points is not None:
+        obj_pts, obj_in, ex_obj, ex_aff = points
+        inv = [np.linalg.inv(a[:, :3].astype(np.float64)) for a in ex_aff]
+    run = {"loss": 0.0, "voxel_iou": 0.0, "point_iou": 0.0}
     for it in trange(iterations, desc="train_completion", mininterval=5):
         idx = rng.integers(0, len(volumes), batch_size)
         x = torch.from_numpy(volumes[idx].astype(np.float32))
         y = torch.from_numpy(targets[idx].astype(np.float32))[:, None]
-        if flip and rng.random() < 0.5:
+        flipped = flip and rng.random() < 0.5
+        if flipped:
             x, y = x.flip(3), y.flip(3)
-        logits, _ = model(x)
+        logits, feat = model(x)
         loss = loss_fn(logits, y) + soft_dice_loss(logits, y)
+        if points is not None:
+            q, lab = [], []
+            for i in idx:
+                o = ex_obj[i]
+                sel = rng.integers(0, len(obj_pts[o]), query_points)
+                q.append((obj_pts[o][sel] - ex_aff[i][:, 3]) @ inv[i].T)
+                lab.append(obj_in[o][sel])
+            q = torch.from_numpy(np.stack(q).astype(np.float32))
+            lab = torch.from_numpy(np.stack(lab).astype(np.float32))
+            if flipped:
+                q = q * torch.tensor([1.0, -1.0, 1.0])
+            plog = model.decode(feat, q)
+            loss = loss + point_weight * nn.functional.binary_cross_entropy_with_logits(plog, lab)
+            with torch.no_grad():
+                pp, tt = plog > 0, lab > 0.5
+                run["point_iou"] += float((pp & tt).sum() / max(int((pp | tt).sum()), 1))
         opt.zero_grad()
         loss.backward()
         opt.step()
         sched.step()
         with torch.no_grad():
             p, t = logits > 0, y > 0.5
-            run_iou += float((p & t).sum() / max(int((p | t).sum()), 1))
-        run_loss += float(loss.detach())
+            run["voxel_iou"] += float((p & t).sum() / max(int((p | t).sum()), 1))
+        run["loss"] += float(loss.detach())
         if (it + 1) % log_every == 0:
             if live is not None:
-                live.log_metric("train/loss", run_loss / log_every)
-                live.log_metric("train/voxel_iou", run_iou / log_every)
+                for k, v in run.items():
+                    if k != "point_iou" or points is not None:
+                        live.log_metric(f"train/{k}", v / log_every)
                 live.next_step()
-            run_loss, run_iou = 0.0, 0.0
+            run = dict.fromkeys(run, 0.0)
     model.eval()
     return model

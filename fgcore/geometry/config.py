@@ -82,11 +82,24 @@ class TrainCompletionConfig:
     """Initial learning rate (cosine decay)."""
     pos_weight: float = 3.0
     """BCE weight of occupied voxels (they are 3-15 % of the cube)."""
-    """Initial learning rate (cosine decay)."""
     occupancy_threshold: float = 0.25
     """A target voxel is occupied when this share of its 2^3 sub-samples is inside the mesh."""
     fine_resolution: int = 64
     """Resolution of the per-object occupancy grid the targets are resampled from."""
+    out_resolution: int = 64
+    """Resolution of the occupancy grid the implicit decoder is evaluated on (``complete``)."""
+    decoder_hidden: int = 64
+    """Width of the implicit occupancy decoder MLP."""
+    query_points: int = 2048
+    """Decoder query points per volume and iteration."""
+    point_weight: float = 1.0
+    """Weight of the decoder's point BCE against the voxel loss."""
+    n_near: int = 6000
+    """Near-surface decoder points per object (surface samples + noise)."""
+    n_uniform: int = 2000
+    """Uniform decoder points per object (also the points of the reported IoU)."""
+    near_sigma: float = 0.01
+    """Noise of half the near-surface points (normalised units; the other half 4x)."""
     perturb_rot_deg: float = 8.0
     """Pose perturbation of the third input variant: rotation (degrees, random axis)."""
     perturb_trans: float = 0.01
@@ -111,6 +124,12 @@ class TrainCompletionConfig:
         check(0 < self.occupancy_threshold <= 1, "occupancy_threshold", "must be in (0, 1]")
         check(self.max_views >= 0, "max_views", "must be >= 0")
         check(self.fine_resolution >= self.resolution, "fine_resolution", "must be >= resolution")
+        check(self.out_resolution >= 8, "out_resolution", "must be >= 8")
+        check(self.decoder_hidden >= 8, "decoder_hidden", "must be >= 8")
+        check(self.query_points >= 16, "query_points", "must be >= 16")
+        check(self.point_weight >= 0, "point_weight", "must be >= 0")
+        check(self.n_near >= 0 and self.n_uniform >= 100, "n_uniform", "n_uniform must be >= 100 and n_near >= 0")
+        check(self.near_sigma > 0, "near_sigma", "must be > 0")
         check(len(self.variants) >= 1 and set(self.variants) <= {"truth", "estimated", "perturbed"}, "variants", "must be a non-empty subset of [truth, estimated, perturbed]")
 
 

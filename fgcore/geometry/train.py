@@ -124,7 +124,8 @@ def perturb(T: np.ndarray, s: float, rng: np.random.Generator, rot_deg: float, t
 
 def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, variants, seed: int, min_points: int = 50,
                         n_points: int = 256):
-    """TSDF volumes (M, 2, R, R, R) float16, targets (M, R, R, R) uint8, and per-example variant names.
+    """TSDF volumes (M, 2, R, R, R) float16, targets (M, R, R, R) uint8, per-example variant names,
+    object ids and (M, 3, 4) float32 ``comp.pose_to_true_affine`` maps (pose frame -> true frame).
 
     Each view is canonicalised with each of ``variants``: "truth" (ground-truth pose), "estimated"
     (``pose_model``), "perturbed" (true pose + noise of ``cfg.perturb_*``).
@@ -134,7 +135,7 @@ def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, 
     by_id = {o.object_id: o for o in objects}
     fine: dict[str, np.ndarray] = {}
     rng = np.random.default_rng(seed)
-    vols, tgts, names = [], [], []
+    vols, tgts, names, ids, affs = [], [], [], [], []
     R = cfg.resolution
     for i, v in enumerate(tqdm(views, desc="completion data", mininterval=5)):
         cloud = v.partial_cloud()
@@ -154,9 +155,23 @@ def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, 
             vols.append(tsdf_volume(v.depth, v.mask, v.K, T, s, R, cfg.trunc_voxels).astype(np.float16))
             tgts.append(comp.target_occupancy(fine[obj.object_id], s_true, T_true, T, s, R, cfg.occupancy_threshold, sub=2).astype(np.uint8))
             names.append(name)
+            ids.append(obj.object_id)
+            affs.append(comp.pose_to_true_affine(s_true, T_true, T, s))
     if not vols:
-        return np.zeros((0, 2, R, R, R), np.float16), np.zeros((0, R, R, R), np.uint8), []
-    return np.stack(vols), np.stack(tgts), names
+        return np.zeros((0, 2, R, R, R), np.float16), np.zeros((0, R, R, R), np.uint8), [], [], np.zeros((0, 3, 4), np.float32)
+    return np.stack(vols), np.stack(tgts), names, ids, np.stack(affs)
+
+
+def decoder_points(objects, object_ids, cfg: TrainCompletionConfig, seed: int):
+    """The decoder's training points: ({object_id: (P, 3)} true-normalised points, {object_id: (P,)}
+    labels) from ``comp.object_points`` for every object in ``object_ids``."""
+    by_id = {o.object_id: o for o in objects}
+    pts, inside = {}, {}
+    for k, oid in enumerate(sorted(set(object_ids))):
+        o = by_id[oid]
+        pts[oid], inside[oid] = comp.object_points(o.mesh, o.scale, np.random.default_rng(seed + k), cfg.n_near,
+                                                   cfg.n_uniform, cfg.near_sigma)
+    return pts, inside
 
 
 def run_train_completion(base: BaseConfig, cfg: TrainCompletionConfig, category: str, objects_path, views_path,
@@ -172,32 +187,44 @@ def run_train_completion(base: BaseConfig, cfg: TrainCompletionConfig, category:
     views, train_src = gdata.view_set(tr, views_path, category, "train", cfg.synth, seed)
     if cfg.max_views and len(views) > cfg.max_views:
         views = [views[i] for i in np.linspace(0, len(views) - 1, cfg.max_views).round().astype(int)]
-    X, Y, _ = completion_examples(views, tr, pose_model, cfg, cfg.variants, stage_seed(base, "train_completion", "data", category), n_points=n_points)
+    X, Y, _, ids, affs = completion_examples(views, tr, pose_model, cfg, cfg.variants,
+                                             stage_seed(base, "train_completion", "data", category), n_points=n_points)
     del views
+    pts, inside = decoder_points(tr, ids, cfg, stage_seed(base, "train_completion", "points", category))
+    order = sorted(pts)
+    points = ([pts[o] for o in order], [inside[o] for o in order], np.array([order.index(i) for i in ids]), affs)
     test_views, test_src = gdata.view_set(te, views_path, category, "test", cfg.synth, seed + 1)
-    Xt, Yt, names_t = completion_examples(test_views, te, pose_model, cfg, ("estimated", "truth"), 0, n_points=n_points)
+    Xt, Yt, names_t, ids_t, affs_t = completion_examples(test_views, te, pose_model, cfg, ("estimated", "truth"), 0, n_points=n_points)
     del test_views
+    pts_t, inside_t = decoder_points(te, ids_t, cfg, stage_seed(base, "train_completion", "test_points", category))
     t_data = time.perf_counter() - t0
     log.info("train_completion %s: %d train volumes (%s), %d test volumes", category, len(X), train_src, len(Xt))
     live = _live(out_dir)
     t0 = time.perf_counter()
     model = comp.train_completion_net(X, Y, stage_seed(base, "train_completion", category), cfg.iterations, cfg.batch_size,
-                                      cfg.channels, cfg.lr, pos_weight=cfg.pos_weight, live=live)
+                                      cfg.channels, cfg.lr, pos_weight=cfg.pos_weight, live=live, points=points,
+                                      decoder_hidden=cfg.decoder_hidden, out_resolution=cfg.out_resolution,
+                                      query_points=cfg.query_points, point_weight=cfg.point_weight)
     t_train = time.perf_counter() - t0
+
+    def iou(x, oid, aff, pts_by, in_by):  # decoder IoU on the uniform points of the object's cube
+        u = slice(cfg.n_near, None)
+        return comp.point_iou(model, x.astype(np.float32), comp.true_to_pose(pts_by[oid][u], aff), in_by[oid][u])
+
     ious = {"estimated": [], "truth": []}
-    for x, y, name in zip(Xt, Yt, names_t):
-        prob, _ = comp.complete(model, x.astype(np.float32))
-        ious[name].append(comp.voxel_iou(prob, y))
-    train_iou = [comp.voxel_iou(comp.complete(model, x.astype(np.float32))[0], y) for x, y in zip(X[:32], Y[:32])]
-    metrics = {"test_voxel_iou_estimated_pose": float(np.nanmean(ious["estimated"])) if ious["estimated"] else None,
-               "test_voxel_iou_true_pose": float(np.nanmean(ious["truth"])) if ious["truth"] else None,
-               "train_voxel_iou_subset": float(np.nanmean(train_iou)) if train_iou else None,
+    for x, name, oid, aff in zip(Xt, names_t, ids_t, affs_t):
+        ious[name].append(iou(x, oid, aff, pts_t, inside_t))
+    train_iou = [iou(x, oid, aff, pts, inside) for x, oid, aff in zip(X[:32], ids[:32], affs[:32])]
+    metrics = {"test_iou_estimated_pose": float(np.nanmean(ious["estimated"])) if ious["estimated"] else None,
+               "test_iou_true_pose": float(np.nanmean(ious["truth"])) if ious["truth"] else None,
+               "train_iou_subset": float(np.nanmean(train_iou)) if train_iou else None,
                "n_train_volumes": int(len(X)), "n_test_views": int(len(Xt) // 2),
                "train_views_source": train_src, "test_views_source": test_src,
                "train_seconds": t_train, "data_seconds": t_data}
-    live.log_metric("test/voxel_iou_estimated_pose", metrics["test_voxel_iou_estimated_pose"] or 0.0, plot=False)
+    live.log_metric("test/iou_estimated_pose", metrics["test_iou_estimated_pose"] or 0.0, plot=False)
     live.end()
     save_model(out_dir / "model.pt", model, "completion", category,
-               {"channels": cfg.channels, "features": comp.FEATURES}, cfg)
+               {"channels": cfg.channels, "features": comp.FEATURES, "decoder_hidden": cfg.decoder_hidden,
+                "out_resolution": cfg.out_resolution}, cfg)
     write_json(metrics, out_dir / "metrics.json")
     return metrics

@@ -27,10 +27,20 @@ class OraclePose(torch.nn.Module):
 class HullCompletion(torch.nn.Module):
     """A stand-in completion model: occupied where the TSDF is negative or unobserved-behind."""
 
+    out_resolution = 32
+
+    @staticmethod
+    def _logits(tsdf, obs):
+        return torch.where(obs > 0.5, -8.0 * tsdf, torch.full_like(tsdf, 4.0))
+
     def forward(self, x):
-        tsdf, obs = x[:, :1], x[:, 1:2]
-        logits = torch.where(obs > 0, -8.0 * tsdf, torch.full_like(tsdf, 4.0))
-        return logits, torch.cat([x] * 8, dim=1)
+        return self._logits(x[:, :1], x[:, 1:2]), torch.cat([x] * 8, dim=1)
+
+    def decode(self, feat, points):
+        """The same rule at (B, N, 3) points, on the nearest voxel's TSDF (as CompletionNet.decode's contract)."""
+        g = (2.0 * points[..., [2, 1, 0]])[:, :, None, None, :]
+        v = torch.nn.functional.grid_sample(feat[:, :2], g, mode="nearest", padding_mode="border", align_corners=False)
+        return self._logits(v[:, 0, :, 0, 0], v[:, 1, :, 0, 0])
 
 
 @pytest.fixture(scope="session")

@@ -63,6 +63,6 @@ def test_inference_loop_continues_and_counts(tmp_path, sphere_view, sphere_mesh)
     assert t.column("status").to_pylist() == ["failed", "ok", "failed", "failed"]
     assert all(e and "sphere/" in e for e in t.column("error").to_pylist()[::2])
     f = ShapeField.load(tmp_path / "fields" / "sphere__0.npz")
-    assert f.resolution == 32 and f.feature_grid.shape[0] == 16
+    assert f.resolution == HullCompletion.out_resolution and f.feature_grid.shape[0] == 16
     assert (tmp_path / "scene.mcap").stat().st_size > 0 and (tmp_path / "completion.png").stat().st_size > 0
     assert {f.name for f in GEOMETRY_SCHEMA} >= {"view_id", "T_cam_obj_est", "T_cam_obj_true", "mesh_path", "status"}
