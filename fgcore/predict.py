@@ -487,6 +487,7 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     from fgcore.sim import LocalRunner
     from fgcore.transfer import pipeline
     from fgcore.transfer.pipeline import primitive_centres_of, transfer_target
+    from fgcore.transforms import table_plane
 
     require_category(category)
     timings: dict[str, float] = {}
@@ -528,7 +529,8 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     t_transfer = time.perf_counter()
     try:
         res = transfer_target(models.source, mesh, sf, models.segmentation, tcfg, settings.sim, runner, rng,
-                              object_id=view.object_id or "observation", progress=progress, centres_tgt=centres)
+                              object_id=view.object_id or "observation", progress=progress, centres_tgt=centres,
+                              table=table_plane(view.T_world_cam @ sf.T_cam_obj))
     except FuncGraspError as exc:
         if "transferred grasps" not in str(exc):
             raise

@@ -97,3 +97,13 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     q = np.asarray(q)
     q /= np.linalg.norm(q)
     return -q if q[3] < 0 else q
+
+
+def table_plane(T_world_obj: np.ndarray) -> np.ndarray:
+    """(4,) [n, d] of the world's table top z = 0 in the object frame: a point p (object frame) is
+    above the table where n . p >= d (n unit, pointing up)."""
+    T = np.asarray(T_world_obj, np.float64)
+    n = T[:3, :3].T @ np.array([0.0, 0.0, 1.0])  # world +z in the object frame
+    p0 = -(T[:3, :3].T @ T[:3, 3])  # the world origin (on the table) in the object frame
+    return np.concatenate([n, [float(n @ p0)]])
+

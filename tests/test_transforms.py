@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from fgcore import transforms as tf
 from fgcore.transforms import apply, invert, is_rigid, look_at, make_transform, rotation_about_z
 
 
@@ -42,3 +43,14 @@ def test_matrix_to_quat_matches_scipy():
         ref = R.as_quat()
         ref = -ref if ref[3] < 0 else ref
         np.testing.assert_allclose(q, ref, atol=1e-12)
+
+
+def test_table_plane_in_the_object_frame():
+    rng = np.random.default_rng(4)
+    R = tf.look_at(np.array([0.3, -0.2, 0.5]), np.zeros(3))[:3, :3]
+    T_world_obj = tf.make_transform(R, [0.1, -0.05, 0.02])
+    n, d = tf.table_plane(T_world_obj)[:3], tf.table_plane(T_world_obj)[3]
+    p_obj = rng.normal(size=(20, 3))
+    height = tf.apply(T_world_obj, p_obj)[:, 2]  # height above the world table z = 0
+    assert np.allclose(p_obj @ n - d, height) and np.isclose(np.linalg.norm(n), 1)
+    assert np.allclose(tf.table_plane(np.eye(4)), [0, 0, 1, 0])

@@ -67,8 +67,21 @@ def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> t
     return np.asarray(pts, np.float32), np.asarray(mesh.face_normals[face], np.float32)
 
 
+def as_table_plane(table) -> np.ndarray | None:
+    """A table given as a height z (the plane z = const, up = +z) or as a (4,) plane [n, d]
+    (``fgcore.transforms.table_plane``) -> (4,) float64 [n, d] with unit n, or None."""
+    if table is None:
+        return None
+    t = np.asarray(table, np.float64).reshape(-1)
+    if t.size == 1:
+        return np.array([0.0, 0.0, 1.0, float(t[0])])
+    if t.size != 4 or not np.isfinite(t).all() or np.linalg.norm(t[:3]) < 1e-9:
+        raise ValueError(f"table plane must be a height or [nx, ny, nz, d], got {table!r}")
+    return t / np.linalg.norm(t[:3])
+
+
 def gripper_collisions(
-    T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table_z: float | None, cfg: InferConfig, chunk: int = 256,
+    T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table, cfg: InferConfig, chunk: int = 256,
     bounds: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Fast collision test of the gripper box model against occupancy and the table plane.
@@ -77,7 +90,8 @@ def gripper_collisions(
     ----------
     T_obj_gripper : (N, 4, 4) poses; width : (N,) closing widths (m); the check uses the
     pre-grasp opening min(width + margin, MAX_WIDTH).
-    table_z : table plane height in the object frame (None: no table).
+    table : the table in the object frame (``as_table_plane``: a height z, a (4,) plane [n, d],
+        or None for no table); a gripper point collides with it where n . p < d + clearance.
     bounds : (2, 3) box outside which occupancy is known to be 0 (e.g. the mesh bounds): points
         outside it are not queried (same answer, much faster).
 
@@ -93,6 +107,9 @@ def gripper_collisions(
     half = torch.as_tensor(0.5 * w_open, dtype=torch.float32)
     hit_obj = np.zeros(len(T), bool)
     hit_tab = np.zeros(len(T), bool)
+    plane = as_table_plane(table)
+    if plane is not None:
+        n_tab = torch.as_tensor(plane[:3], dtype=torch.float32)
     lo = hi = None
     if bounds is not None:
         lo, hi = (torch.as_tensor(np.asarray(bounds, np.float64)[i], dtype=torch.float32) for i in (0, 1))
@@ -101,7 +118,10 @@ def gripper_collisions(
             R, t = T[s : s + chunk, :3, :3], T[s : s + chunk, :3, 3]
             world = torch.einsum("nij,mj->nmi", R, P0) + t[:, None, :]
             world = world + S[None, :, None] * (half[s : s + chunk, None] * R[:, :, 0])[:, None, :]
-            tab = (world[..., 2] < table_z + cfg.table_clearance).any(dim=1) if table_z is not None else torch.zeros(len(R), dtype=torch.bool)
+            if plane is not None:
+                tab = ((world @ n_tab) < plane[3] + cfg.table_clearance).any(dim=1)
+            else:
+                tab = torch.zeros(len(R), dtype=torch.bool)
             hit_tab[s : s + chunk] = tab.numpy()
             todo = torch.nonzero(~tab)[:, 0]
             if len(todo):
@@ -132,20 +152,21 @@ def infer_grasps(
     rng: np.random.Generator,
     *,
     scale: float | None = None,
-    table_z: float | None = None,
+    table=None,
     object_id: str | None = None,
     origin: str = "nsgf",
 ) -> tuple[pa.Table, dict]:
     """Dense, ranked, collision-free grasps of the NSGF on ``mesh`` (canonical frame, metres).
 
     ``scale``: bbox diagonal used to normalise points (default: the mesh's);
-    ``table_z``: table plane (default: the mesh's lowest point). Returns the ``grasps/v1`` table
+    ``table``: the table plane in the mesh frame (a height or [n, d], see ``as_table_plane``;
+    default: z = the mesh's lowest point). Returns the ``grasps/v1`` table
     (rank 0 = best; ``validity`` = q logit, ``confidence`` = shape-aware confidence) and counts /
     timings (ms) of each step.
     """
     t0 = time.perf_counter()
     scale = object_scale(mesh) if scale is None else float(scale)
-    table_z = float(mesh.bounds[0, 2]) if table_z is None else table_z
+    table = float(mesh.bounds[0, 2]) if table is None else table
     pts, nrm = sample_surface(mesh, cfg.n_points, rng)
     p, n = torch.as_tensor(pts), torch.as_tensor(nrm)
     with torch.no_grad():
@@ -161,7 +182,7 @@ def infer_grasps(
     kp, ka, kb = p[keep].numpy(), out.approach[keep].numpy(), out.baseline[keep].numpy()
     f = found.numpy()
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
-    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table_z, cfg, bounds=_padded_bounds(mesh))
+    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table, cfg, bounds=_padded_bounds(mesh))
     ok = ~(hit_obj | hit_tab)
     t3 = time.perf_counter()
     T, width = T[ok], w.numpy()[f][ok].astype(np.float64)

@@ -149,11 +149,13 @@ class TargetResult:
     """(S, 3) the target's primitive centres (NaN rows = missing)."""
 
 
-def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *, object_id: str | None = None, progress: bool = False, centres_tgt: np.ndarray | None = None) -> TargetResult:
+def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *, object_id: str | None = None, progress: bool = False, centres_tgt: np.ndarray | None = None, table=None) -> TargetResult:
     """Transfer the source NSGF to one completed target (metric canonical frame of the estimate).
 
     ``centres_tgt`` (S, 3): the target's primitive centres when already known; otherwise they are
-    computed with ``seg_model`` from ``cfg.primitive_points`` surface points.
+    computed with ``seg_model`` from ``cfg.primitive_points`` surface points. ``table``: the
+    observed table plane in that frame (``fgcore.transforms.table_plane`` of T_world_cam @
+    T_cam_obj_est) for the inference's table check; None = z at the completed mesh's lowest point.
     """
     from fgcore.sim import run_trials
 
@@ -208,7 +210,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     times["s_finetune"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, object_id=object_id, origin="funcgrasp")
+    table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, table=table, object_id=object_id, origin="funcgrasp")
     times["s_infer"] = time.perf_counter() - t
     stats.update({f"infer_{k}": v for k, v in inf.items()})
 

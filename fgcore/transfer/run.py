@@ -131,6 +131,7 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
     from fgcore.nsgf.model import NSGF, save_nsgf
     from fgcore.primitives.segnet import load_segnet
     from fgcore.sim import LocalRunner
+    from fgcore.transforms import table_plane
     from fgcore.views import read_views
     from fgcore.viz.plots import save_mesh_grasps
     from fgcore.viz.scene import SceneWriter
@@ -168,7 +169,8 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
                     raise FuncGraspError(f"geometry failed: {row['error']}")
                 mesh = trimesh.load(Path(row["mesh_path"]), force="mesh", process=False)
                 field = ShapeField.load(Path(row["field_path"]))
-                res = transfer_target(source, mesh, field, seg, cfg, sim_config, runner, rng, object_id=row["object_id"])
+                plane = table_plane(views[vid].T_world_cam @ field.T_cam_obj) if vid in views else None
+                res = transfer_target(source, mesh, field, seg, cfg, sim_config, runner, rng, object_id=row["object_id"], table=plane)
             except FuncGraspError as exc:
                 log.warning("target %s failed: %s", vid, exc)
                 rows.append(record | {"status": "failed", "error": str(exc), "n_grasps": 0, "n_fixed_transfer": 0, "n_antipodal_cloud": n_anti, "stats_json": "{}"})

@@ -55,6 +55,12 @@ def test_gripper_collision_check_sees_object_and_table():
     a = gripper_collisions(many, ww, FIELD.occupancy, -H_CYL / 2, cfg)
     b = gripper_collisions(many, ww, FIELD.occupancy, -H_CYL / 2, cfg, chunk=3, bounds=np.array([[-0.04, -0.04, -0.07], [0.04, 0.04, 0.07]]))
     assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[0].tolist() == [False, True, False, True]
+    # the table as a plane [n, d]: z = -H/2 gives the same answers; a plane through the origin
+    # tilted 69 deg about y rises above the left finger of the top-down grasp (x < 0, z ~ 0.05)
+    c = gripper_collisions(many, ww, FIELD.occupancy, np.array([0, 0, 2.0, -H_CYL]), cfg)
+    assert np.array_equal(a[1], c[1])
+    tilt = np.array([np.sin(1.2), 0.0, np.cos(1.2), 0.0])
+    assert gripper_collisions(T, np.array([2 * R_CYL]), FIELD.occupancy, tilt, cfg)[1][0]
 
 
 @pytest.fixture(scope="module")
