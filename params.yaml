@@ -81,7 +81,7 @@ sim:                        # the simulator's one parameter set (all fields: fgc
   shake_amplitude: 0.01     # m
   shake_angle: 0.2          # rad
 train_pose:                 # category-level 7-DoF pose estimator (fgcore/geometry/pose.py, docs/geometry.md)
-  iterations: 400
+  iterations: 3000          # ~65 s a category on 2 idle cores; 400 left the mug at 48 deg median
   batch_size: 32
   n_points: 256             # points sampled per partial cloud
   width: 64                 # PointNet width
@@ -188,8 +188,8 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   width_from_completion: true   # false = ablation A1 (coarse width)
   max_contact_shift: 0.02
   fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1}   # paper: 40 iterations
-  targets: {n_surface: 20000, radius: 0.005, contact_margin: 0.003}
-  infer: {n_points: 5000}
+  targets: {n_surface: 0, radius: 0.005, contact_margin: 0.003}   # label only the transferred contacts (see docs/evaluation.md)
+  infer: {n_points: 5000, pregrasp_margin: 0.08}   # collision check fully open, as the filter and evaluate start (open_start)
   baselines: true
 evaluate:                   # simulation on the true meshes (fgcore/evaluation)
   max_scored: 40            # grasps scored per object and method (uniform sample + the best); 0 = all

@@ -129,6 +129,38 @@ def box_points_with_sides(spacing: float = 0.006) -> tuple[np.ndarray, np.ndarra
     return p0, side
 
 
+def points_in_hand(T_frame_gripper: np.ndarray, width: np.ndarray, points: np.ndarray, tolerance: float = 0.0,
+                   chunk: int = 64) -> np.ndarray:
+    """(N,) bool: some of the (P, 3) ``points`` (same frame as the poses) lie inside the box model
+    of the (N, 4, 4) grasps at their (N,) openings, each box shrunk by ``tolerance`` (m) per side.
+
+    With points sampled on an object's surface this catches walls thinner than any sampling of
+    the gripper (a wall crossing a finger puts surface points inside it); ``tolerance`` lets a
+    grasp touch the object that deep, as the simulator's penetration tolerance does.
+    """
+    import torch
+
+    T = torch.as_tensor(np.asarray(T_frame_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)
+    half = torch.as_tensor(0.5 * np.clip(np.asarray(width, np.float64).reshape(-1), 0.0, MAX_WIDTH), dtype=torch.float32)
+    P = torch.as_tensor(np.asarray(points, np.float64).reshape(-1, 3), dtype=torch.float32)
+    boxes = box_model(0.0)
+    out = np.zeros(len(T), bool)
+    with torch.no_grad():
+        for s in range(0, len(T), chunk):
+            R, t = T[s : s + chunk, :3, :3], T[s : s + chunk, :3, 3]
+            q = torch.einsum("nji,npj->npi", R, P[None] - t[:, None])  # (n, P, 3) gripper frame
+            hit = torch.zeros(len(R), dtype=torch.bool)
+            for k, (lo, hi) in enumerate(boxes):
+                side = (0.0, -1.0, 1.0)[k]
+                shift = torch.zeros(len(R), 1, 3)
+                shift[:, 0, 0] = side * half[s : s + chunk]
+                lo_t = torch.as_tensor(lo + tolerance, dtype=torch.float32) + shift
+                hi_t = torch.as_tensor(hi - tolerance, dtype=torch.float32) + shift
+                hit |= ((q > lo_t) & (q < hi_t)).all(dim=2).any(dim=1)
+            out[s : s + chunk] = hit.numpy()
+    return out
+
+
 def box_points_at(T_frame_gripper: np.ndarray, width: np.ndarray, spacing: float = 0.006) -> np.ndarray:
     """(N, 4, 4) poses and (N,) openings -> (N, M, 3) box-model surface points in that frame."""
     T = np.asarray(T_frame_gripper, dtype=np.float64).reshape(-1, 4, 4)

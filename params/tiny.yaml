@@ -45,7 +45,7 @@ transfer:
   max_targets: 1
   max_per_primitive: 20
   fit: {iterations: 5}
-  targets: {n_surface: 2000}
+  targets: {n_surface: 0}
   infer: {n_points: 1000}
 evaluate:
   max_scored: 8

@@ -3,7 +3,7 @@
 5k points sampled uniformly on the surface -> one batched forward pass -> keep q > 0 ->
 geometry-aware width -> poses from the gripper model -> drop poses whose gripper (box model
 surface points at the pre-grasp opening) enters the object's occupancy or goes below the table
-plane -> rank by the shape-aware confidence (mean over the two contacts) -> a ``grasps/v1`` table.
+plane, or whose boxes contain object surface points (thin walls) -> rank by the shape-aware confidence (mean over the two contacts) -> a ``grasps/v1`` table.
 """
 
 from __future__ import annotations
@@ -50,6 +50,11 @@ class InferConfig:
     about a third of a voxel for grid fields)."""
     table_clearance: float = 0.0
     """Gripper points must stay this far above the table plane (m)."""
+    surface_points: int = 4096
+    """Object surface points tested against the gripper's boxes (``gripper.points_in_hand``): the
+    occupancy test of box points misses walls thinner than their spacing (bowls, mug rims); 0 = off."""
+    penetration_tolerance: float = 0.002
+    """Surface points may enter the boxes this deep (m), as the simulator's initial-collision test."""
 
     def validate(self) -> None:
         check(self.n_points >= 1, "n_points", "must be >= 1")
@@ -58,6 +63,8 @@ class InferConfig:
         check(self.pregrasp_margin >= 0, "pregrasp_margin", "must be >= 0")
         check(self.collision_spacing > 0, "collision_spacing", "must be > 0")
         check(0 < self.collision_level < 1, "collision_level", "must be in (0, 1)")
+        check(self.surface_points >= 0, "surface_points", "must be >= 0")
+        check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
 
 
 def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -82,7 +89,7 @@ def as_table_plane(table) -> np.ndarray | None:
 
 def gripper_collisions(
     T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table, cfg: InferConfig, chunk: int = 256,
-    bounds: np.ndarray | None = None,
+    bounds: np.ndarray | None = None, surface: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Fast collision test of the gripper box model against occupancy and the table plane.
 
@@ -94,6 +101,8 @@ def gripper_collisions(
         or None for no table); a gripper point collides with it where n . p < d + clearance.
     bounds : (2, 3) box outside which occupancy is known to be 0 (e.g. the mesh bounds): points
         outside it are not queried (same answer, much faster).
+    surface : (P, 3) object surface points; a grasp whose boxes contain one deeper than
+        ``cfg.penetration_tolerance`` also hits the object (``gripper.points_in_hand``).
 
     Returns
     -------
@@ -134,6 +143,11 @@ def gripper_collisions(
                 if len(q):
                     hit[gi[occupancy_fn(q) > cfg.collision_level]] = True
                 hit_obj[s + todo.numpy()] = hit.numpy()
+    if surface is not None and len(surface):
+        free = ~(hit_obj | hit_tab)
+        if free.any():
+            idx = np.nonzero(free)[0]
+            hit_obj[idx] = gripper.points_in_hand(np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4)[idx], w_open[idx], surface, cfg.penetration_tolerance)
     return hit_obj, hit_tab
 
 
@@ -182,7 +196,8 @@ def infer_grasps(
     kp, ka, kb = p[keep].numpy(), out.approach[keep].numpy(), out.baseline[keep].numpy()
     f = found.numpy()
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
-    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table, cfg, bounds=_padded_bounds(mesh))
+    surface = sample_surface(mesh, cfg.surface_points, rng)[0] if cfg.surface_points else None
+    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table, cfg, bounds=_padded_bounds(mesh), surface=surface)
     ok = ~(hit_obj | hit_tab)
     t3 = time.perf_counter()
     T, width = T[ok], w.numpy()[f][ok].astype(np.float64)

@@ -7,8 +7,12 @@ For one target with a completed shape (``ShapeField`` + its mesh, metric canonic
 2. move each to the target by the primitive offsets and re-align its baseline with the target's
    normals (``transfer_grasps``);
 3. filter them in the simulator on the *completed* mesh (``sim_filter``; ablation A3 turns it off);
-4. fine-tune the target NSGF from the source weights on the survivors (``pre_fit``; ablation A2
-   starts from a fresh initialisation), for ``fit.iterations`` (paper: 40) of 2k points;
+4. fine-tune the target NSGF from the source weights on the simulator's verdicts (``pre_fit``;
+   ablation A2 starts from a fresh initialisation), for ``fit.iterations`` (paper: 40) of 2k
+   points: contacts of survivors are valid, contacts of rejected grasps invalid, and by default
+   (``targets.n_surface: 0``) no other surface point is labelled, so the pre-fitted field keeps
+   its prior away from the transferred grasps instead of being pushed to "invalid" everywhere
+   (with ~30 survivors on a bottle that left no valid point at all; measured);
 5. query it at ``infer.n_points`` surface points: valid, collision-free, ranked grasps (ablation
    A1 keeps the coarse width instead of the width search on the completed occupancy).
 
@@ -71,8 +75,9 @@ class TransferConfig:
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40))
     """Fine-tuning (paper: 40 iterations, 2k points, Adam)."""
-    targets: TargetConfig = field(default_factory=TargetConfig)
-    """How fine-tuning targets are built from the surviving grasps."""
+    targets: TargetConfig = field(default_factory=lambda: TargetConfig(n_surface=0))
+    """How fine-tuning targets are built from the transferred grasps and their verdicts
+    (``n_surface`` > 0 also labels that many uniform surface points, invalid unless near a survivor)."""
     infer: InferConfig = field(default_factory=InferConfig)
     """Dense inference on the target (paper: 5k points)."""
     baselines: bool = True
@@ -195,8 +200,9 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     init = {k: v.clone() for k, v in source.model.state_dict().items()} if cfg.pre_fit else None
     targets = None
     if ok.any():
-        try:
-            targets, _ = build_targets(mesh, moved.T[ok], moved.width[ok], np.ones(int(ok.sum()), bool), cfg.targets, rng, where=f"{object_id}: transferred grasps")
+        try:  # survivors are valid, the simulator's failures invalid; the rest of the surface only
+            # where cfg.targets.n_surface samples it (0: the pre-fitted field keeps its prior there)
+            targets, _ = build_targets(mesh, moved.T, moved.width, ok, cfg.targets, rng, where=f"{object_id}: transferred grasps")
         except FuncGraspError as exc:  # survivors whose fingers do not both touch the completed mesh
             stats["fit_skipped"] = str(exc)
     if targets is not None:
