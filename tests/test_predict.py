@@ -425,9 +425,9 @@ def test_predict_plumbing_with_a_tiny_bundle(scene, tiny_bundle, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known gap (12 Dec 2026): with the default-profile mug bundle the target NSGF's grasps are all "
-                   "rejected by the collision check on the blurred mug completion (docs/evaluation.md), so predict returns "
-                   "no grasp; skipped without a trained bundle", strict=False)
+@pytest.mark.xfail(reason="known gap (12 Dec 2026): on this demo mug only 10 of ~365 transferred grasps survive the "
+                   "simulator filter on the completed mesh and the 40 fine-tuning steps then make the whole field invalid "
+                   "(0 valid points; docs/predict.md); skipped without a trained bundle", strict=False)
 def test_predict_best_grasp_holds_on_the_true_mesh(scene, full_bundle, tmp_path):
     """With the pipeline's trained mug bundle: the best grasp of the files run (and of the
     segmentation run) holds in the simulator on the *true* mesh."""
