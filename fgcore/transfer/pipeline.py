@@ -64,13 +64,13 @@ class TransferConfig:
     filter_decomposition_threshold: float = 0.2
     """CoACD concavity threshold for the completed mesh in the simulator filter: coarser than the
     evaluation's (sim.decomposition_threshold) because each completed mesh is new (no cache hit)
-    and already coarse (a 32^3 grid); ~3x faster than the default decomposition."""
+    and only as fine as the 64^3 decoder grid; ~3x faster than the default decomposition."""
     filter_max_hulls: int = 8
     """At most this many convex parts for the completed mesh in the simulator filter."""
     filter_open_start: bool = True
-    """Filter trials start fully open (as ACRONYM's labels and our calibration do) rather than at
-    the transferred width + margin: the completed mesh is a blurred 32^3 surface, and starting
-    just outside it rejects almost every transferred grasp as an initial collision."""
+    """Filter trials start fully open (as ACRONYM's labels, our calibration and ``evaluate.open_start``
+    do) rather than at the transferred width + margin (``false``: the pre-shaped protocol,
+    measured in docs/evaluation.md)."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40))
