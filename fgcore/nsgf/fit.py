@@ -42,6 +42,10 @@ class FitConfig:
     """Weight of l_r (paper: 1)."""
     rotation_loss: str = "vector"
     """``vector`` (a and tangential t) or ``control_points`` (rotation part of ADD-S)."""
+    balance_validity: bool = False
+    """Weight the validity BCE so valid and invalid points of a batch count equally
+    (``losses.validity_loss(..., balanced=True)``): a transfer target with few survivors among
+    many rejected grasps otherwise turns the whole field invalid."""
 
     def validate(self) -> None:
         check(self.iterations >= 0, "iterations", "must be >= 0")
@@ -73,7 +77,7 @@ def nsgf_loss(model: NSGF, batch: dict[str, torch.Tensor], scale: float, cfg: Fi
     """The fitting loss on one batch -> (total, {l_v, l_r, l_w, l_reg, total} as floats)."""
     out = run_field(model, batch["p"], batch["feat"], scale, normals=batch["n"])
     v = batch["valid"]
-    l_v = losses.validity_loss(out.logit, v)
+    l_v = losses.validity_loss(out.logit, v, balanced=cfg.balance_validity)
     l_r = losses.rotation_loss(out.approach[v], out.tangential[v], batch["a"][v], batch["t"][v], cfg.rotation_loss)
     l_w = losses.width_loss(batch["p"][v], out.width[v], out.baseline[v], batch["pp"][v])
     l_reg = losses.baseline_regulariser(out.baseline[v], batch["n"][v])

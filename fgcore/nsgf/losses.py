@@ -1,6 +1,7 @@
 """NSGF fitting losses (paper Sec. III-B). All take (N, ...) tensors; each returns a scalar mean.
 
-- ``validity_loss``: l_v, binary cross-entropy on the validity logit (all points).
+- ``validity_loss``: l_v, binary cross-entropy on the validity logit (all points), optionally
+  class-balanced.
 - ``rotation_loss``: l_r after Contact-GraspNet, on valid points, symmetric over the 180-degree
   roll about the approach: ``"vector"`` regresses a and the tangential t
   (||a - a_gt||^2 + min_s ||t - s t_gt||^2); ``"control_points"`` is the rotation part of the
@@ -23,9 +24,17 @@ _CP = torch.as_tensor(gripper.CONTROL_POINTS, dtype=torch.float32)
 _CP_SYM = _CP * torch.tensor([-1.0, -1.0, 1.0])
 
 
-def validity_loss(logit: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """BCE with logits: (N,) logits, (N,) bool/0-1 targets -> scalar."""
-    return F.binary_cross_entropy_with_logits(logit, valid.to(logit.dtype))
+def validity_loss(logit: torch.Tensor, valid: torch.Tensor, balanced: bool = False) -> torch.Tensor:
+    """BCE with logits: (N,) logits, (N,) bool/0-1 targets -> scalar. ``balanced``: each class
+    weighted by N / (2 N_class), so valid and invalid points count equally (a batch with one class
+    only: the plain loss)."""
+    y = valid.to(logit.dtype)
+    n_pos = float(y.sum())
+    n_neg = len(y) - n_pos
+    if not balanced or n_pos == 0 or n_neg == 0:
+        return F.binary_cross_entropy_with_logits(logit, y)
+    w = torch.where(y > 0.5, 0.5 * len(y) / n_pos, 0.5 * len(y) / n_neg)
+    return F.binary_cross_entropy_with_logits(logit, y, weight=w)
 
 
 def rotation_loss(a: torch.Tensor, t: torch.Tensor, a_gt: torch.Tensor, t_gt: torch.Tensor, mode: str = "vector") -> torch.Tensor:

@@ -62,3 +62,19 @@ def test_empty_valid_sets_give_zero_with_gradients():
     assert losses.rotation_loss(z, z, z, z).item() == 0.0
     assert losses.baseline_regulariser(z, z).item() == 0.0
     assert losses.width_loss(z, torch.zeros(0), z, z).item() == 0.0
+
+
+def test_balanced_validity_loss_weights_the_classes_equally():
+    # 1 valid and 3 invalid points, all predicted at logit 0 except one invalid at a known logit
+    logit = torch.tensor([0.0, 0.0, 0.0, 2.0])
+    valid = torch.tensor([True, False, False, False])
+    lp = lambda x: math.log1p(math.exp(-x))  # -log sigmoid(x)  # noqa: E731
+    ln = lambda x: math.log1p(math.exp(x))  # -log(1 - sigmoid(x))  # noqa: E731
+    # weights: valid 4 / (2 * 1) = 2, invalid 4 / (2 * 3) = 2/3; the mean over the 4 points
+    want = (2 * lp(0.0) + (2 / 3) * (2 * ln(0.0) + ln(2.0))) / 4
+    got = losses.validity_loss(logit, valid, balanced=True).item()
+    assert got == pytest.approx(want, rel=1e-6)
+    assert losses.validity_loss(logit, valid).item() == pytest.approx((lp(0.0) + 2 * ln(0.0) + ln(2.0)) / 4, rel=1e-6)
+    # a single class: the same as the plain loss
+    allv = torch.ones(4, dtype=torch.bool)
+    assert losses.validity_loss(logit, allv, balanced=True).item() == pytest.approx(losses.validity_loss(logit, allv).item(), rel=1e-6)
