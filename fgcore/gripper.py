@@ -144,14 +144,14 @@ def points_in_hand(T_frame_gripper: np.ndarray, width: np.ndarray, points: np.nd
     half = torch.as_tensor(0.5 * np.clip(np.asarray(width, np.float64).reshape(-1), 0.0, MAX_WIDTH), dtype=torch.float32)
     P = torch.as_tensor(np.asarray(points, np.float64).reshape(-1, 3), dtype=torch.float32)
     boxes = box_model(0.0)
+    sides = [float(np.round((b1[0][0] - b0[0][0]) / (0.5 * MAX_WIDTH))) for b0, b1 in zip(boxes, box_model(MAX_WIDTH))]
     out = np.zeros(len(T), bool)
     with torch.no_grad():
         for s in range(0, len(T), chunk):
             R, t = T[s : s + chunk, :3, :3], T[s : s + chunk, :3, 3]
             q = torch.einsum("nji,npj->npi", R, P[None] - t[:, None])  # (n, P, 3) gripper frame
             hit = torch.zeros(len(R), dtype=torch.bool)
-            for k, (lo, hi) in enumerate(boxes):
-                side = (0.0, -1.0, 1.0)[k]
+            for (lo, hi), side in zip(boxes, sides):  # side: -1 / +1 fingers move with the opening
                 shift = torch.zeros(len(R), 1, 3)
                 shift[:, 0, 0] = side * half[s : s + chunk]
                 lo_t = torch.as_tensor(lo + tolerance, dtype=torch.float32) + shift

@@ -87,14 +87,10 @@ class CompletionNet(nn.Module):
 def fine_occupancy(mesh, scale: float, res: int = 64) -> np.ndarray:
     """(res, res, res) float32 0/1 occupancy of a canonical mesh at voxel centres of the cube
     [-0.5, 0.5]^3 * ``scale`` (open3d ray-parity occupancy; metres)."""
-    import open3d as o3d
+    from fgcore.geometry.metrics import occupancy_of_mesh
 
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
-                        o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
     pts = (voxel_centres(res).reshape(-1, 3) * scale).astype(np.float32)
-    occ = scene.compute_occupancy(o3d.core.Tensor(pts), nsamples=3).numpy()
-    return occ.reshape(res, res, res).astype(np.float32)
+    return occupancy_of_mesh(mesh, pts).reshape(res, res, res).astype(np.float32)
 
 
 @functools.lru_cache(maxsize=4)
@@ -143,18 +139,15 @@ def object_points(mesh, scale: float, rng: np.random.Generator, n_near: int = 60
     them ``sigma``, half ``4 sigma``, normalised units), then uniform points in the cube; and
     (n_near + n_uniform,) uint8 exact inside labels, open3d ray-parity occupancy).
     """
-    import open3d as o3d
     import trimesh
+
+    from fgcore.geometry.metrics import occupancy_of_mesh
 
     surf, _ = trimesh.sample.sample_surface(mesh, n_near, seed=int(rng.integers(2**31)))
     sig = np.where(np.arange(n_near) < n_near // 2, sigma, 4 * sigma)[:, None]
     near = surf / scale + rng.normal(size=(n_near, 3)) * sig
     pts = np.concatenate([near, rng.uniform(-0.5, 0.5, (n_uniform, 3))]).astype(np.float32)
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
-                        o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
-    occ = scene.compute_occupancy(o3d.core.Tensor((pts * scale).astype(np.float32)), nsamples=3).numpy()
-    return pts, (occ > 0.5).astype(np.uint8)
+    return pts, occupancy_of_mesh(mesh, pts * scale).astype(np.uint8)
 
 
 def pose_to_true_affine(scale_true: float, T_cam_obj_true: np.ndarray, T_cam_obj: np.ndarray, scale: float) -> np.ndarray:

@@ -39,13 +39,19 @@ def test_network_shapes_and_feature_channels():
 
 
 def test_object_points_labels_are_exact_and_near_the_surface():
-    m = synth.procedural_shape("mug", np.random.default_rng(1))
-    s = float(np.linalg.norm(m.extents))
-    pts, inside = comp.object_points(m, s, np.random.default_rng(0), n_near=3000, n_uniform=1000)
+    # known answer: a sphere of radius 0.04 m; labels agree with |p| < r away from the facets
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.04)
+    s = float(np.linalg.norm(sphere.extents))
+    pts, inside = comp.object_points(sphere, s, np.random.default_rng(0), n_near=3000, n_uniform=1000)
     assert pts.shape == (4000, 3) and inside.dtype == np.uint8
-    assert np.array_equal(inside.astype(bool), occupancy_of_mesh(m, pts * s))
-    assert 0.2 < inside[:3000].mean() < 0.8  # near-surface points straddle the thin walls
+    r = np.linalg.norm(pts * s, axis=1)
+    clear = np.abs(r - 0.04) > 2e-4  # the icosphere's facets lie within 0.1 mm of the sphere
+    assert clear.sum() > 3500 and np.array_equal(inside[clear].astype(bool), r[clear] < 0.04)
     assert np.abs(pts[3000:]).max() <= 0.5
+    # on a thin-walled mug the near-surface points straddle the walls
+    m = synth.procedural_shape("mug", np.random.default_rng(1))
+    _, inside_m = comp.object_points(m, float(np.linalg.norm(m.extents)), np.random.default_rng(0), n_near=3000, n_uniform=1000)
+    assert 0.2 < inside_m[:3000].mean() < 0.8
 
 
 def test_pose_affine_round_trip_and_agrees_with_target_occupancy():
