@@ -66,6 +66,7 @@ annotate_source:
     max_width: 0.075        # m
     depth_min: -0.012       # m, contact depth jitter along the approach (deeper)
     standoff: 0.004         # m, towards the fingertips
+  open_start: true          # label fully open, as ACRONYM, the calibration, transfer's filter and evaluate
   processes: 2
   plot_grasps: 80
   scene_grasps: 500
@@ -141,6 +142,8 @@ fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/ns
   fit: {iterations: 200, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, rotation_loss: vector}
   infer: {n_points: 5000}
   sim_grasps: 300           # inferred grasps simulated per source (0 = all)
+  sim_start_filter: true    # drop inferred grasps that start inside the simulator's object (exact start test, as the labeller)
+  sim_open_start: true      # simulate fully open, as the labels, the transfer filter and evaluate
   torch_threads: 1          # 0 = base.threads; 1 is much faster on a shared, loaded 2-core machine
 fit_primitives:             # DualSDF-style sphere auto-decoder per category (fgcore/primitives, docs/primitives.md)
   n_spheres: 256            # N_S (paper)

@@ -57,9 +57,10 @@ def _register() -> None:
         doc = (module.__doc__ or "").strip().splitlines()
         app.command(info.name, help=fn.__doc__ or (doc[0] if doc else None))(_guard(fn))
     # Commands that are not DVC stages.
-    from fgcore import predict_cli
+    from fgcore import experiments_cli, predict_cli
 
     app.command("predict", help=predict_cli.main.__doc__)(_guard(predict_cli.main))
+    app.command("experiments", help=experiments_cli.main.__doc__)(_guard(experiments_cli.main))
 
 
 def main() -> None:

@@ -103,3 +103,14 @@ def read_grasps(path: str | Path) -> pa.Table:
 def poses_and_widths(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
     """(N, 4, 4) ``T_obj_gripper`` and (N,) widths of a grasps table."""
     return arrow_to_poses(table.column("T_obj_gripper")), table.column("width").to_numpy().astype(np.float64)
+
+
+def keep_ranked(table: pa.Table, keep: np.ndarray) -> pa.Table:
+    """Rows ``keep`` ((N,) bool) of a ranked grasps table, order kept, ``grasp_id`` and ``rank`` renumbered 0..K-1."""
+    idx = np.flatnonzero(np.asarray(keep, dtype=bool))
+    t = table.take(pa.array(idx, pa.int64()))
+    n = np.arange(len(idx), dtype=np.int64)
+    for name in ("grasp_id", "rank"):
+        i = t.schema.get_field_index(name)
+        t = t.set_column(i, t.schema.field(name), pa.array(n))
+    return t

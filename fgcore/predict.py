@@ -340,7 +340,7 @@ def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Mode
     from fgcore.transfer.run import TransferInputs, _load_source
 
     paths = bundle.require(category)
-    key = (category, _stamp(paths), settings.transfer, settings.base.seed)
+    key = (category, _stamp(paths), settings.transfer, settings.sim, settings.base.seed)
     if key in _CACHE:
         return _CACHE[key], True
     torch.set_num_threads(settings.base.threads)
@@ -351,7 +351,7 @@ def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Mode
     t1 = time.perf_counter()
     inp = TransferInputs(geometry=Path(), views_index=Path(), views_mcap=Path(), source=paths["source_mesh"].parent,
                          fit_source=paths["nsgf"].parent, segmentation=paths["segmentation"])
-    source = _load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"))
+    source = _load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"), settings.sim)
     t2 = time.perf_counter()
     ccfg = comp_blob["config"]
     models = Models(pose, int(pose_blob["config"]["n_points"]), comp, int(ccfg["resolution"]), float(ccfg["trunc_voxels"]),
@@ -444,13 +444,11 @@ def _rerank(table, keep: np.ndarray, T_cam: np.ndarray):
     import pyarrow as pa
 
     from fgcore.artifacts import poses_to_arrow
+    from fgcore.grasps import keep_ranked
 
     idx = np.flatnonzero(keep)
-    t = table.take(pa.array(idx, pa.int64()))
-    n = len(idx)
-    t = t.set_column(t.schema.get_field_index("grasp_id"), t.schema.field("grasp_id"), pa.array(np.arange(n, dtype=np.int64)))
-    t = t.set_column(t.schema.get_field_index("rank"), t.schema.field("rank"), pa.array(np.arange(n, dtype=np.int64)))
-    col = poses_to_arrow(T_cam[idx]) if n else pa.nulls(0, t.schema.field("T_cam_gripper").type)
+    t = keep_ranked(table, keep)
+    col = poses_to_arrow(T_cam[idx]) if len(idx) else pa.nulls(0, t.schema.field("T_cam_gripper").type)
     return t.set_column(t.schema.get_field_index("T_cam_gripper"), t.schema.field("T_cam_gripper"), col)
 
 

@@ -187,8 +187,14 @@ def _rays_free(mesh, T: np.ndarray, w: np.ndarray) -> np.ndarray:
 
 
 def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=None,
-               config: AntipodalConfig | None = None, progress: bool = True, max_rounds: int = 8):
+               config: AntipodalConfig | None = None, progress: bool = True, max_rounds: int = 8,
+               open_start: bool = True):
     """``n`` collision-free antipodal grasps of ``mesh`` judged in the simulator.
+
+    ``open_start``: the collision check and the trials start with the hand fully open, as
+    ACRONYM's FleX labels, the simulator's calibration and ``evaluate.open_start`` do (False: at
+    each grasp's contact distance + ``sim.pre_open_margin``; measured on the default mug source:
+    0.93 success pre-shaped vs 0.69 of the same grasps fully open).
 
     Contact pairs for which no tried roll gives a collision-free hand (the simulator's exact
     start check) are dropped and replaced by new samples, up to ``max_rounds`` rounds, as ACRONYM
@@ -197,13 +203,13 @@ def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=N
     Returns (T_obj_gripper (n, 4, 4), widths (n,), results: list[TrialResult], stats dict with
     n_candidates and n_collision_rejected).
     """
-    from fgcore.sim import GraspSimulator, SimConfig, object_spec, run_trials
+    from fgcore.sim import GraspSimulator, SimConfig, object_spec, run_trials, start_free
 
     sim_config = sim_config or SimConfig()
     checker = GraspSimulator(object_spec(mesh, sim_config), sim_config)
 
     def is_free(T: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return np.array([checker.start_penetration(Ti, wi) <= sim_config.penetration_tolerance for Ti, wi in zip(T, w)], dtype=bool)
+        return start_free(mesh, T, None if open_start else w, sim_config, simulator=checker)
 
     Ts, ws, rs = [], [], []
     have, tried, rejected = 0, 0, 0
@@ -215,7 +221,7 @@ def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=N
         rejected += int((~free).sum())
         idx = np.flatnonzero(free)[:want]
         if len(idx):
-            res = run_trials(mesh, T[idx], w[idx], sim_config, runner, progress=progress)
+            res = run_trials(mesh, T[idx], None if open_start else w[idx], sim_config, runner, progress=progress)
             Ts.append(T[idx]); ws.append(w[idx]); rs.extend(res)
             have += len(idx)
         if have >= n:

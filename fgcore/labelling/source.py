@@ -49,6 +49,9 @@ class AnnotateSourceConfig:
     """acronym mode: {category: source axis that becomes +x, or "auto" (mug handle detection)}."""
     antipodal: AntipodalConfig = AntipodalConfig()
     """Antipodal sampler settings."""
+    open_start: bool = True
+    """procedural mode: label with the hand fully open at the start (as ACRONYM, the calibration,
+    the transfer filter and ``evaluate.open_start``); False: at the contact distance + margin."""
     processes: int = 2
     """Simulator worker processes."""
     plot_grasps: int = 200
@@ -90,7 +93,7 @@ def _procedural(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, sim:
     row = rows[0]
     mesh = load_mesh(row, root=".")  # mesh_path is relative to the repository root (the cwd of dvc)
     T, w, res, stats = label_mesh(mesh, cfg.n_grasps, rng(base, "annotate_source", category), sim,
-                                  LocalRunner(cfg.processes), cfg.antipodal)
+                                  LocalRunner(cfg.processes), cfg.antipodal, open_start=cfg.open_start)
     return SourceLabels(row["object_id"], mesh, T, w, np.array([r.success for r in res]), [r.reason for r in res],
                         "antipodal_sim", {"source_file": str(objects), **stats})
 

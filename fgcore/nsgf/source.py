@@ -58,6 +58,14 @@ class FitSourceConfig:
     """Grid resolution of the ``geometry: mesh`` field."""
     sim_grasps: int = 300
     """Inferred grasps simulated (random, seeded, plus the best-ranked); 0 = all."""
+    sim_start_filter: bool = True
+    """Drop inferred grasps whose hand starts inside the simulator's object (``fgcore.sim.start_free``,
+    the exact start test, ~1 ms a grasp), as the labeller does for its candidates: the source mesh
+    is known, and the box/surface-point check misses the convex parts being fatter than a thin
+    curved wall (bowl: 214 of 300 simulated grasps were ``initial_collision`` without it)."""
+    sim_open_start: bool = True
+    """Simulate (and start-filter) fully open, as the labels, the transfer filter and
+    ``evaluate.open_start`` do; False starts at each grasp's width + ``sim.pre_open_margin``."""
     sim_label_grasps: int = 100
     """Label grasps re-simulated with our simulator (seeded random subset, fully open start) for
     ``labels_sim_success_rate``, the like-for-like reference of ``sim_success_rate``; 0 = none."""
@@ -131,6 +139,7 @@ def fit_source(
     category: str,
     *,
     trial_fn: Callable[[Any, np.ndarray, np.ndarray], list] | None = None,
+    free_fn: Callable[[Any, np.ndarray, np.ndarray | None], np.ndarray] | None = None,
     object_id: str | None = None,
     progress: bool = True,
 ) -> SourceFit:
@@ -142,6 +151,9 @@ def fit_source(
     geometry_field : object with ``features``, ``occupancy``, ``confidence`` (points (M,3) -> ...).
     trial_fn : ``(mesh, T (K,4,4), widths (K,) or None) -> list of results with .success / .reason``
         (the simulator); None skips the simulation metrics.
+    free_fn : ``(mesh, T (K,4,4), widths (K,) or None) -> (K,) bool`` start-collision test (the
+        simulator's, ``fgcore.sim.start_free``) applied to the inferred grasps when
+        ``cfg.sim_start_filter``; None skips it.
     """
     from fgcore.config import rng as make_rng
     from fgcore.nsgf.fit import evaluate_nsgf, fit_nsgf
@@ -195,6 +207,9 @@ def fit_source(
         make_rng(base, "fit_source", category, "infer"), object_id=object_id, origin="nsgf",
     )
     metrics.update({f"infer_{k}": v for k, v in stats.items()})
+    if free_fn is not None and cfg.sim_start_filter and table.num_rows:
+        table, metrics["infer_n_collision_sim"], metrics["infer_ms_sim_start"] = _start_filter(table, mesh, cfg, free_fn)
+        metrics["infer_n_grasps"] = int(table.num_rows)
     import torch
 
     from fgcore.nsgf.infer import sample_surface
@@ -243,6 +258,16 @@ def _grasp_level(model, ev, hold) -> dict:
     }
 
 
+def _start_filter(table: pa.Table, mesh, cfg: FitSourceConfig, free_fn) -> tuple[pa.Table, int, float]:
+    """(table without the grasps that start in collision, re-ranked; how many were dropped; ms)."""
+    from fgcore.grasps import keep_ranked, poses_and_widths
+
+    t = time.perf_counter()
+    T, w = poses_and_widths(table)
+    free = np.asarray(free_fn(mesh, T, None if cfg.sim_open_start else w), dtype=bool)
+    return keep_ranked(table, free), int((~free).sum()), 1e3 * (time.perf_counter() - t)
+
+
 def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.random.Generator) -> tuple[pa.Table, dict]:
     """Simulate a seeded random subset of the inferred grasps (always including rank 0)."""
     from fgcore.grasps import poses_and_widths
@@ -253,7 +278,7 @@ def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.ran
     else:
         idx = np.sort(np.concatenate([[0], 1 + rng.choice(n - 1, size=cfg.sim_grasps - 1, replace=False)]))
     T, w = poses_and_widths(table)
-    results = trial_fn(mesh, T[idx], w[idx])
+    results = trial_fn(mesh, T[idx], None if cfg.sim_open_start else w[idx])
     ok = np.array([bool(r.success) for r in results])
     succ = [None] * n
     reason = [None] * n
@@ -369,13 +394,14 @@ def run_fit_source(category: str, base: BaseConfig, cfg: FitSourceConfig, sim_cf
     mesh = load_mesh(require(source_dir / "mesh.ply", f"annotate_source@{category}"))
     T, w, s, oid = load_labels(grasps_path)
     field_ = geometry_field_for(mesh, cfg, base, category, completion_path)
-    trial_fn = None
+    trial_fn = free_fn = None
     if sim_cfg is not None:
-        from fgcore.sim import LocalRunner, run_trials
+        from fgcore.sim import LocalRunner, run_trials, start_free
 
         runner = LocalRunner(processes=base.threads)
         trial_fn = lambda m, TT, ww: run_trials(m, TT, ww, sim_cfg, runner)  # noqa: E731
-    fit = fit_source(mesh, T, w, s, field_, cfg, base, category, trial_fn=trial_fn, object_id=oid)
+        free_fn = lambda m, TT, ww: start_free(m, TT, ww, sim_cfg)  # noqa: E731
+    fit = fit_source(mesh, T, w, s, field_, cfg, base, category, trial_fn=trial_fn, free_fn=free_fn, object_id=oid)
     write_source_fit(fit, out_dir, cfg, category)
     log.info("fit_source %s: %s", category, {k: fit.metrics.get(k) for k in ("heldout_validity_accuracy", "heldout_validity_auc", "sim_success_rate", "labels_success_rate")})
     return fit.metrics

@@ -6,7 +6,7 @@ calibration against ACRONYM's FleX labels.
 """
 
 from fgcore.sim.config import SimConfig
-from fgcore.sim.runner import LocalRunner, SerialRunner, TrialBatch, TrialRunner, object_spec, run_trials, summarize
+from fgcore.sim.runner import LocalRunner, SerialRunner, TrialBatch, TrialRunner, object_spec, run_trials, start_free, summarize
 from fgcore.sim.world import REASONS, GraspSimulator, ObjectSpec, TrialResult
 
 __all__ = [
@@ -21,5 +21,6 @@ __all__ = [
     "TrialRunner",
     "object_spec",
     "run_trials",
+    "start_free",
     "summarize",
 ]

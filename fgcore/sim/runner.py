@@ -125,6 +125,35 @@ def object_spec(mesh, config: SimConfig) -> ObjectSpec:
     return ObjectSpec(str(path), float(mass), tuple(com.tolist()), tuple(evals.tolist()), tuple(Rotation.from_matrix(evecs).as_quat().tolist()))
 
 
+def start_free(mesh, T_obj_gripper: np.ndarray, widths: np.ndarray | None = None, config: SimConfig | None = None,
+               simulator: GraspSimulator | None = None) -> np.ndarray:
+    """(N,) bool: the hand at each pose and start opening does not penetrate the simulator's object.
+
+    The exact start test of ``GraspSimulator.trial`` (penetration of the hand into the convex
+    parts <= ``config.penetration_tolerance``), without simulating: ~1 ms a pose in this process.
+    ``widths``: (N,) start widths as in ``run_trials`` (None: fully open). Invalid poses are False.
+    ``simulator``: a ``GraspSimulator`` of this mesh and config to reuse (repeated calls); by
+    default one is built and closed here.
+    """
+    config = config or SimConfig()
+    T = np.asarray(T_obj_gripper, dtype=np.float64).reshape(-1, 4, 4)
+    w = np.full(len(T), np.nan) if widths is None else np.asarray(widths, dtype=np.float64).reshape(-1)
+    if len(w) != len(T):
+        raise FuncGraspError(f"widths: expected {len(T)} values, got {len(w)}")
+    free = np.zeros(len(T), dtype=bool)
+    valid = np.flatnonzero(is_rigid(T)) if len(T) else np.zeros(0, int)
+    if len(valid) == 0:
+        return free
+    sim = simulator or GraspSimulator(object_spec(mesh, config), config)
+    try:
+        for i in valid:
+            free[i] = sim.start_penetration(T[i], float(w[i])) <= config.penetration_tolerance
+    finally:
+        if simulator is None:
+            sim.close()
+    return free
+
+
 def run_trials(
     mesh,
     T_obj_gripper: np.ndarray,

@@ -4,9 +4,10 @@ The world frame *is* the object frame: the object body sits at the identity, so 
 ``T_obj_gripper`` is the hand's world pose. The hand is a free body held by a fixed constraint
 that the protocol moves (shake or lift); the two fingers are velocity-controlled at
 ``finger_speed`` with ``finger_force`` each and coupled by a gear constraint (q_left = q_right),
-so they close symmetrically. Every trial starts from the same saved world state
-(``saveState`` / ``restoreState``), so a trial's verdict does not depend on which trials ran
-before it in the same process: results are identical however trials are batched.
+so they close symmetrically. Every trial starts in a freshly built world (the bodies are
+rebuilt after each simulated trial, ``GraspSimulator._fresh``; ``restoreState`` left contact
+caches behind), so a trial's verdict does not depend on which trials ran before it in the same
+process: results are identical however trials are batched or ordered.
 
 Protocol (``SimConfig.protocol``):
 1. reject a start pose whose hand penetrates the object (``getClosestPoints``):
@@ -103,11 +104,19 @@ class GraspSimulator:
             numSolverIterations=config.solver_iterations,
             deterministicOverlappingPairs=1,
         )
+        self._col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=obj.decomposition)
+        self._spec = obj
+        self._urdf = str(hand_urdf(config.friction, config.spinning_friction))
+        self._build()
+
+    def _build(self, hand: bool = True) -> None:
+        """Create the object body, the hand parked at z = 10 m (``hand``: load it, else reset the
+        existing one), its hold and gear constraints."""
+        p, pybullet, obj, config = self.p, self.pb, self._spec, self.cfg
         p.setGravity(0, 0, 0)
-        col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=obj.decomposition)
         self.obj = p.createMultiBody(
             baseMass=obj.mass,
-            baseCollisionShapeIndex=col,
+            baseCollisionShapeIndex=self._col,
             baseInertialFramePosition=list(obj.com),
             baseInertialFrameOrientation=list(obj.inertia_quat),
         )
@@ -115,23 +124,41 @@ class GraspSimulator:
             self.obj, -1, lateralFriction=config.friction, spinningFriction=config.spinning_friction,
             localInertiaDiagonal=list(obj.inertia), linearDamping=0.0, angularDamping=0.0,
         )
-        self.hand = p.loadURDF(
-            str(hand_urdf(config.friction, config.spinning_friction)),
-            useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
-        )
-        for link in (-1, LEFT_FINGER, RIGHT_FINGER):
-            p.changeDynamics(self.hand, link, lateralFriction=config.friction,
-                             spinningFriction=config.spinning_friction, linearDamping=0.0, angularDamping=0.0)
-        # park the hand far away so the saved state has no contacts
+        if hand:
+            self.hand = p.loadURDF(self._urdf, useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+            for link in (-1, LEFT_FINGER, RIGHT_FINGER):
+                p.changeDynamics(self.hand, link, lateralFriction=config.friction,
+                                 spinningFriction=config.spinning_friction, linearDamping=0.0, angularDamping=0.0)
+        # park the hand far away so the fresh world has no contacts
         p.resetBasePositionAndOrientation(self.hand, [0, 0, 10.0], [0, 0, 0, 1])
+        p.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0])
+        for j in (LEFT_FINGER, RIGHT_FINGER):
+            p.resetJointState(self.hand, j, 0.0, 0.0)
         self.hold = p.createConstraint(self.hand, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 10.0])
         p.changeConstraint(self.hold, maxForce=2000.0)
-        gear = p.createConstraint(self.hand, LEFT_FINGER, self.hand, RIGHT_FINGER, pybullet.JOINT_GEAR,
-                                  [1, 0, 0], [0, 0, 0], [0, 0, 0])
-        p.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=200.0)
+        self.gear = p.createConstraint(self.hand, LEFT_FINGER, self.hand, RIGHT_FINGER, pybullet.JOINT_GEAR,
+                                       [1, 0, 0], [0, 0, 0], [0, 0, 0])
+        p.changeConstraint(self.gear, gearRatio=-1, erp=0.2, maxForce=200.0)
         for j in (LEFT_FINGER, RIGHT_FINGER):
             p.setJointMotorControl2(self.hand, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0)
-        self.state = p.saveState()
+        self._stepped = False
+
+    def _fresh(self) -> None:
+        """Rebuild the bodies if a trial has stepped the world since they were built.
+
+        ``saveState`` / ``restoreState`` is not enough: with a compound (convex-decomposed) object
+        Bullet keeps contact caches and constraint impulses across a restore, so verdicts depended
+        on the trials run before (measured: 11 of 200 mug trials changed when run in reverse order;
+        bullet3 issue 4387). The object body (its collision shape reused) and both constraints are
+        recreated and the hand is reset: 0 of 200 changed, and the verdicts equal those of a new
+        simulator per trial; ~2 ms a trial (15 -> 17 ms on the mug)."""
+        if not self._stepped:
+            return
+        p = self.p
+        for c in (self.hold, self.gear):
+            p.removeConstraint(c)
+        p.removeBody(self.obj)
+        self._build(hand=False)
 
     # -- helpers ---------------------------------------------------------------------------
     def _set_hand(self, T: np.ndarray, reset: bool = False) -> None:
@@ -171,18 +198,15 @@ class GraspSimulator:
         return (not np.isfinite(pos).all()) or (not np.isfinite(lin).all()) or np.linalg.norm(lin) > self.cfg.max_object_speed or np.linalg.norm(pos) > 2.0
 
     def _step(self, n: int) -> None:
+        self._stepped = True
         for _ in range(n):
             self.p.stepSimulation()
 
     # -- the trial -------------------------------------------------------------------------
-    def penetration(self, T_obj_gripper: np.ndarray, half_opening: float = MAX_HALF_OPENING, restore: bool = True) -> float:
-        """Deepest penetration (m, >= 0) of the hand at the given pose and half opening.
-
-        ``restore=False`` skips restoring the saved world state (a pure geometry query between
-        trials; the object has not moved since the last restore).
-        """
-        if restore:
-            self.p.restoreState(self.state)
+    def penetration(self, T_obj_gripper: np.ndarray, half_opening: float = MAX_HALF_OPENING) -> float:
+        """Deepest penetration (m, >= 0) of the hand at the given pose and half opening, in a
+        fresh world (rebuilt if a trial has run since; a pure geometry query steps nothing)."""
+        self._fresh()
         self._set_hand(np.asarray(T_obj_gripper, dtype=np.float64), reset=True)
         for j in (LEFT_FINGER, RIGHT_FINGER):
             self.p.resetJointState(self.hand, j, half_opening)
@@ -197,7 +221,7 @@ class GraspSimulator:
 
     def start_penetration(self, T_obj_gripper: np.ndarray, width: float | None = None) -> float:
         """Penetration (m) of the hand at a trial's start pose and opening (see ``trial``)."""
-        return self.penetration(np.asarray(T_obj_gripper, dtype=np.float64), self.start_opening(width), restore=False)
+        return self.penetration(np.asarray(T_obj_gripper, dtype=np.float64), self.start_opening(width))
 
     def trial(self, T_obj_gripper: np.ndarray, width: float | None = None) -> TrialResult:
         """Run one grasp trial from ``T_obj_gripper`` (4, 4), starting at opening ``width`` (or open)."""

@@ -130,14 +130,25 @@ def primitive_centres_of(seg_model, mesh, n_points: int, rng: np.random.Generato
     return centres
 
 
-def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg: TransferConfig, rng) -> Source:
-    """Dense grasps of the source NSGF and its primitive centres, computed once per category."""
+def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg: TransferConfig, rng, sim_config=None) -> Source:
+    """Dense grasps of the source NSGF and its primitive centres, computed once per category.
+
+    ``sim_config``: when given, the source grasps whose hand starts inside the simulator's source
+    object are dropped (``fgcore.sim.start_free``; fully open unless ``cfg.filter_open_start`` is
+    False), as fit_source does: the source mesh is known, so only grasps that can start are transferred.
+    """
     f, o, c = field_fns(shape_field)
     table, stats = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, origin="nsgf_source")
     from fgcore.grasps import poses_and_widths
 
     T, w = poses_and_widths(table)
-    log.info("source NSGF: %d valid grasps from %d points", len(T), stats["n_points"])
+    n_inferred = len(T)
+    if sim_config is not None and len(T):
+        from fgcore.sim import start_free
+
+        free = start_free(mesh, T, None if cfg.filter_open_start else w, sim_config)
+        T, w = T[free], w[free]
+    log.info("source NSGF: %d valid grasps from %d points (%d start in collision)", len(T), stats["n_points"], n_inferred - len(T))
     centres = primitive_centres_of(seg_model, mesh, cfg.primitive_points, rng)
     return Source(mesh, shape_field, model, centres, T, w, labels_T, labels_w)
 

@@ -90,7 +90,7 @@ def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
     return [chosen[i] for i in idx]
 
 
-def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):
+def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=None):
     from fgcore.dataset.objects import load_mesh
     from fgcore.geometry.field import ShapeField
     from fgcore.nsgf.model import load_nsgf
@@ -101,7 +101,7 @@ def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng):
     ok = np.array([bool(s) for s in labels.column("success").to_pylist()])
     model, _ = load_nsgf(require(inp.fit_source / "nsgf.pt", "fit_source"))
     field = ShapeField.load(require(inp.fit_source / "field.npz", "fit_source"))
-    return prepare_source(mesh, field, model, seg, T[ok], w[ok], cfg, rng)
+    return prepare_source(mesh, field, model, seg, T[ok], w[ok], cfg, rng, sim_config)
 
 
 def _antipodal(view, T_cam_obj_est: np.ndarray, rng):
@@ -143,7 +143,7 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
         raise FuncGraspError(f"{inp.geometry / 'geometry.parquet'}: no test view to transfer to")
     seg = load_segnet(inp.segmentation)
     runner = LocalRunner(processes=base.threads)
-    source = _load_source(inp, cfg, seg, make_rng(base, "transfer", category, "source"))
+    source = _load_source(inp, cfg, seg, make_rng(base, "transfer", category, "source"), sim_config)
     wanted = {r["view_id"] for r in targets}
     views = {v.view_id: v for v in read_views(require(inp.views_mcap, "render"), categories=[category], splits=["test"]) if v.view_id in wanted}
 

@@ -55,6 +55,17 @@ def test_label_mesh_box_mostly_succeeds_and_is_collision_free(box):
     assert np.mean([r.success for r in res]) > 0.6
 
 
+def test_label_mesh_verdicts_are_those_of_the_chosen_start(box):
+    """Labels are the simulator's verdicts under the protocol asked for: fully open by default
+    (as evaluate), or pre-shaped at the contact distance + margin."""
+    from fgcore.sim import run_trials
+
+    for open_start in (True, False):
+        T, w, res, _ = label_mesh(box, 12, np.random.default_rng(1), runner=SerialRunner(), progress=False, open_start=open_start)
+        again = run_trials(box, T, None if open_start else w, runner=SerialRunner(), progress=False)
+        assert [r.reason for r in res] == [r.reason for r in again]
+
+
 def test_contact_widths_known_answer(box):
     T = gripper.grasp_pose(np.array([[-0.015, 0, 0.0], [-0.015, 0.0, 0.2]]), np.array([[0, 1.0, 0]] * 2),
                            np.array([[1.0, 0, 0]] * 2), np.array([0.03, 0.03]))

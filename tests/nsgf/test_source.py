@@ -61,6 +61,32 @@ def test_fit_source_metrics_and_simulation_hook(cylinder):
     assert m["labels_sim_n_grasps"] == 4 and 0 <= m["labels_sim_agreement"] <= 1
 
 
+def test_fit_source_start_filter_drops_and_reranks(cylinder):
+    mesh, T, w, s = cylinder
+    trained = TINY | {"fit": {"iterations": 100, "lr": 0.002, "points_per_iteration": 256}}  # enough to have valid grasps
+    cfg = from_dict(FitSourceConfig, trained, "fit_source")
+    plain = fit_source(mesh, T, w, s, CylinderField(R_CYL, H_CYL), cfg, BaseConfig(threads=1), "mug", progress=False)
+    seen = []
+
+    def free_fn(m, TT, ww):  # a fake start test: the hand may not start with its origin at x > 0
+        seen.append(ww)
+        return TT[:, 0, 3] <= 0
+
+    fit = fit_source(mesh, T, w, s, CylinderField(R_CYL, H_CYL), cfg, BaseConfig(threads=1), "mug", free_fn=free_fn, progress=False)
+    n0 = plain.grasps.num_rows
+    assert n0 > 10 and seen == [None]  # fully open start by default
+    from fgcore.grasps import poses_and_widths
+
+    T0, _ = poses_and_widths(plain.grasps)
+    T1, _ = poses_and_widths(fit.grasps)
+    assert np.allclose(T1, T0[T0[:, 0, 3] <= 0])  # the same grasps, order kept
+    assert fit.metrics["infer_n_collision_sim"] == n0 - len(T1) > 0 and fit.metrics["infer_n_grasps"] == len(T1)
+    assert fit.grasps.column("rank").to_pylist() == list(range(len(T1)))
+    assert fit.grasps.column("grasp_id").to_pylist() == list(range(len(T1)))
+    off = from_dict(FitSourceConfig, trained | {"sim_start_filter": False}, "fit_source")
+    assert fit_source(mesh, T, w, s, CylinderField(R_CYL, H_CYL), off, BaseConfig(threads=1), "mug", free_fn=free_fn, progress=False).grasps.num_rows == n0
+
+
 def test_fit_source_rejects_all_failed_labels(cylinder):
     mesh, T, w, s = cylinder
     cfg = from_dict(FitSourceConfig, TINY, "fit_source")

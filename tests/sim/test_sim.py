@@ -8,7 +8,7 @@ import trimesh
 
 from fgcore.errors import FuncGraspError
 from fgcore.gripper import ROLL_180, grasp_pose
-from fgcore.sim import LocalRunner, SerialRunner, SimConfig, run_trials, summarize
+from fgcore.sim import LocalRunner, SerialRunner, SimConfig, run_trials, start_free, summarize
 from fgcore.sim.decompose import convex_parts
 
 CFG = SimConfig(protocol="shake")  # the ACRONYM-like protocol; lift is tested separately
@@ -55,6 +55,35 @@ def test_grasp_5cm_away_has_no_contact(box):
 def test_intersecting_gripper_is_initial_collision(box):
     res = run(box, top_grasp(0.05, depth=0.09))  # hand body sunk into the box
     assert res[0].reason == "initial_collision"
+
+
+def test_start_free_agrees_with_the_trials_start_test(box):
+    T = np.concatenate([top_grasp(0.05), top_grasp(0.05, depth=0.09), top_grasp(0.05, x=0.09),
+                        np.full((1, 4, 4), np.nan)])
+    free = start_free(box, T, None, CFG)
+    assert free.tolist() == [True, False, True, False]  # the NaN pose is not free
+    reasons = [r.reason for r in run(box, T)]
+    assert [r != "initial_collision" for r in reasons[:3]] == free[:3].tolist()
+    # a start at the closing width + margin is narrower than fully open: a 4 cm box between
+    # fingers that start 1 cm wider than a 1 cm "width" collides, fully open it does not
+    assert start_free(box, top_grasp(0.05), np.array([0.01]), CFG).tolist() == [False]
+    with pytest.raises(FuncGraspError, match="widths"):
+        start_free(box, T, np.zeros(2), CFG)
+
+
+def test_concave_object_verdicts_do_not_depend_on_trial_order():
+    """Bullet keeps contact caches of a compound (decomposed) object across restoreState; the world
+    is rebuilt after every trial, so a verdict is a function of the trial alone (the old
+    save/restore world changed 11 of 200 mug label verdicts when run in reverse order)."""
+    from fgcore.dataset.procedural import mug
+    from fgcore.labelling.antipodal import sample_antipodal
+
+    mesh = mug(np.random.default_rng(3)).mesh
+    T, _ = sample_antipodal(mesh, 80, np.random.default_rng(0))
+    fwd = [(r.reason, r.width) for r in run(mesh, T)]
+    rev = [(r.reason, r.width) for r in run(mesh, T[::-1].copy())][::-1]
+    assert fwd == rev
+    assert len({r for r, _ in fwd}) > 1  # a mix of verdicts, not one trivial answer
 
 
 def test_roll_180_same_verdict(box, cylinder):

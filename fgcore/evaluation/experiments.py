@@ -1,0 +1,132 @@
+"""Table I across DVC experiments: the ablations and variants side by side, with intervals.
+
+``dvc exp run -n A1-no-width -S transfer.width_from_completion=false`` (etc.) stores each
+variant's ``artifacts/evaluate/metrics.json`` in an experiment commit; ``dvc.api.exp_show()``
+returns them as flat rows (``{"Experiment": name, "rev": ..., "funcgrasp.executed.mug.omni.value":
+..., "transfer.sim_filter": ...}``). This module turns those rows back into the nested summary of
+``fgcore.evaluation.report.summarize`` (one pseudo-method ``funcgrasp@<experiment>`` per row) and
+renders it with the same ``markdown_table`` as the report, plus the parameters each experiment
+changed relative to the baseline row. ``funcgrasp experiments`` writes it to
+``artifacts/experiments.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Iterable
+
+from fgcore.errors import FuncGraspError
+
+METHODS = ("funcgrasp", "fixed_transfer", "antipodal_cloud")
+
+
+def _strip(key: str) -> str:
+    """A flat exp_show key without its file prefix (``path/metrics.json:a.b`` -> ``a.b``)."""
+    return key.split(":", 1)[1] if ":" in key else key
+
+
+def _set(tree: dict, path: list[str], value: Any) -> None:
+    for k in path[:-1]:
+        tree = tree.setdefault(k, {})
+    tree[path[-1]] = value
+
+
+def unflatten(row: dict, method: str) -> dict:
+    """``{mode: {category|avg: {...}}}`` of one method from a flat exp_show row ({} if absent)."""
+    out: dict = {}
+    prefix = method + "."
+    for key, value in row.items():
+        k = _strip(str(key))
+        if k.startswith(prefix) and value is not None and not (isinstance(value, float) and math.isnan(value)):
+            _set(out, k[len(prefix):].split("."), value)
+    return out
+
+
+def _name(row: dict) -> str:
+    name = row.get("Experiment") or row.get("rev") or "?"
+    return str(name)
+
+
+def _is_param(key: str, sections: Iterable[str]) -> bool:
+    return any(key.startswith(s + ".") for s in sections)
+
+
+def changed_params(rows: list[dict], baseline: dict, sections: Iterable[str] = ("transfer", "evaluate", "fit_source", "sim")) -> dict[str, dict]:
+    """{experiment: {param: value}} for the params of ``sections`` that differ from ``baseline``."""
+    sections = tuple(sections)
+    out = {}
+    for row in rows:
+        diff = {}
+        for key, value in row.items():
+            k = _strip(str(key))
+            if _is_param(k, sections) and not k.startswith(METHODS) and value != baseline.get(key):
+                diff[k] = value
+        out[_name(row)] = diff
+    return out
+
+
+def experiments_summary(rows: list[dict], method: str = "funcgrasp") -> dict:
+    """``{f"{method}@{experiment}": {mode: ...}}`` for every row that has ``method``'s metrics."""
+    out = {}
+    for row in rows:
+        tree = unflatten(row, method)
+        if tree:
+            out[f"{method}@{_name(row)}"] = tree
+    return out
+
+
+def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline_name: str | None = None) -> str:
+    """The Markdown of Table I over experiments: FuncGrasp per experiment, both baselines of the
+    baseline row, per evaluation mode, then the parameters each experiment changed.
+
+    ``baseline_name``: the row the others are compared with (default: ``workspace`` if present,
+    else the first row).
+    """
+    from fgcore.evaluation.report import markdown_table
+
+    rows = [r for r in rows if unflatten(r, "funcgrasp")]
+    if not rows:
+        raise FuncGraspError("dvc exp show: no experiment has artifacts/evaluate/metrics.json (run `dvc repro` or `dvc exp run` first)")
+    names = [_name(r) for r in rows]
+    if baseline_name is None:
+        baseline_name = "workspace" if "workspace" in names else names[0]
+    if baseline_name not in names:
+        raise FuncGraspError(f"dvc exp show: no experiment named {baseline_name!r} (have {', '.join(names)})")
+    base = rows[names.index(baseline_name)]
+    summary = {f"{m}@{baseline_name}": unflatten(base, m) for m in ("antipodal_cloud", "fixed_transfer")}
+    summary = {k: v for k, v in summary.items() if v}
+    summary.update(experiments_summary(rows))
+    modes = sorted({mode for v in summary.values() for mode in v})
+    titles = {"executed": "Executed through the estimated pose, per experiment", "canonical": "Canonical frame, per experiment"}
+    parts = ["# FuncGrasp experiments (simulation, true meshes)", "",
+             f"One row per `dvc exp` experiment (FuncGrasp), the baselines from `{baseline_name}`. "
+             "Written by `funcgrasp experiments` from `dvc exp show`.", ""]
+    for mode in modes:
+        parts.append(markdown_table(summary, mode, categories, titles.get(mode, mode)))
+    diff = changed_params(rows, base)
+    parts += ["### What each experiment changed", "", "| experiment | parameters (vs " + baseline_name + ") |", "|---|---|"]
+    for name in names:
+        text = ", ".join(f"`{k}={v}`" for k, v in sorted(diff[name].items()))
+        parts.append(f"| {name} | {text or ('(baseline)' if name == baseline_name else 'none')} |")
+    return "\n".join(parts) + "\n"
+
+
+def exp_rows(repo: str | None = None) -> list[dict]:
+    """``dvc.api.exp_show()`` of the project (all experiments of HEAD, the workspace first)."""
+    import dvc.api
+
+    try:
+        return list(dvc.api.exp_show(repo=repo))
+    except Exception as exc:  # dvc raises its own error types; one line for the user
+        raise FuncGraspError(f"dvc exp show failed: {exc}") from None
+
+
+def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None) -> str:
+    """Collect the experiments with ``exp_rows`` and write their Markdown table to ``out`` atomically -> the text."""
+    from fgcore.artifacts import atomic_path
+
+    text = experiments_markdown(exp_rows(repo), categories, baseline_name)
+    with atomic_path(out) as tmp:
+        Path(tmp).write_text(text)
+    return text

@@ -1,0 +1,59 @@
+"""Table I over DVC experiments from flat exp_show rows (hand-made, known values)."""
+
+from __future__ import annotations
+
+import pytest
+
+from fgcore.errors import FuncGraspError
+from fgcore.evaluation.experiments import changed_params, experiments_markdown, unflatten
+
+
+def flat(prefix: str, tree: dict, out: dict) -> dict:
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            flat(f"{prefix}{k}.", v, out)
+        else:
+            out[prefix + k] = v
+    return out
+
+
+def metrics(omni: float, best: float, n: float) -> dict:
+    cat = {"omni": {"value": omni, "lo": omni - 0.1, "hi": omni + 0.1, "n": 4}, "best": {"value": best, "lo": 0.1, "hi": 0.9, "n": 4},
+           "grasps_per_object": n, "objects": 4, "scored_grasps": 160}
+    return {"executed": {"mug": cat, "avg": {"omni": omni, "best": best, "grasps_per_object": n}}}
+
+
+def row(name: str, omni: float, params: dict, file_prefix: bool = False) -> dict:
+    r = {"Experiment": name, "rev": name[:7], "Created": "Dec 12, 2026"}
+    pre = "artifacts/evaluate/metrics.json:" if file_prefix else ""
+    for method, tree in {"funcgrasp": metrics(omni, 0.5, 700), "antipodal_cloud": metrics(0.66, 0.75, 32)}.items():
+        flat(pre + method + ".", tree, r)
+    return r | params
+
+
+def test_unflatten_round_trips_and_strips_the_file_prefix():
+    for prefix in (False, True):
+        r = row("A1", 0.777, {}, file_prefix=prefix)
+        assert unflatten(r, "funcgrasp") == metrics(0.777, 0.5, 700)
+    assert unflatten(row("A1", 0.7, {}), "fixed_transfer") == {}
+
+
+def test_markdown_has_a_row_per_experiment_with_intervals_and_changed_params():
+    rows = [row("workspace", 0.706, {"transfer.sim_filter": True, "transfer.pre_fit": True}),
+            row("A3-no-filter", 0.658, {"transfer.sim_filter": False, "transfer.pre_fit": True}),
+            row("A2-no-prefit", 0.629, {"transfer.sim_filter": True, "transfer.pre_fit": False}, file_prefix=True)]
+    md = experiments_markdown(rows, ("mug",))
+    assert "FuncGrasp (ours) (A3-no-filter) | 65.8% [56, 76] (700)" in md
+    assert "FuncGrasp (ours) (A2-no-prefit) | 62.9% [53, 73] (700)" in md
+    assert "Antipodal sampler on the partial cloud (workspace) | 66.0%" in md
+    assert "| A3-no-filter | `transfer.sim_filter=False` |" in md
+    assert "| workspace | (baseline) |" in md
+    diff = changed_params(rows, rows[0])
+    assert diff == {"workspace": {}, "A3-no-filter": {"transfer.sim_filter": False}, "A2-no-prefit": {"transfer.pre_fit": False}}
+
+
+def test_no_metrics_or_unknown_baseline_is_a_clear_error():
+    with pytest.raises(FuncGraspError, match="no experiment has"):
+        experiments_markdown([{"Experiment": "workspace"}], ("mug",))
+    with pytest.raises(FuncGraspError, match="no experiment named 'nope'"):
+        experiments_markdown([row("workspace", 0.7, {})], ("mug",), baseline_name="nope")
