@@ -425,21 +425,23 @@ def test_predict_plumbing_with_a_tiny_bundle(scene, tiny_bundle, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="known gap (12 Dec 2026): on this demo mug only 10 of ~365 transferred grasps survive the "
-                   "simulator filter on the completed mesh and the 40 fine-tuning steps then make the whole field invalid "
-                   "(0 valid points; docs/predict.md); skipped without a trained bundle", strict=False)
 def test_predict_best_grasp_holds_on_the_true_mesh(scene, full_bundle, tmp_path):
-    """With the pipeline's trained mug bundle: the best grasp of the files run (and of the
-    segmentation run) holds in the simulator on the *true* mesh."""
+    """With the pipeline's trained mug bundle: the best grasp of the files run and of the
+    segmentation run holds in the simulator on the *true* mesh, under the evaluation protocol of
+    the params (``evaluate.open_start``: fully open by default, as evaluate scores every method)."""
+    from fgcore.config import from_dict, load_params
     from fgcore.sim import SerialRunner, run_trials
     from fgcore.sim.config import SimConfig
 
     mesh, T_wo, T_wc, depth, mask = scene
-    runs = _run_three(scene, *full_bundle, tmp_path)
+    bundle, params = full_bundle
+    runs = _run_three(scene, bundle, params, tmp_path)
+    p = load_params(params)
+    sim, open_start = from_dict(SimConfig, p.get("sim"), "sim"), bool(p.get("evaluate", {}).get("open_start", True))
     T_cam_obj_true = invert(T_wc) @ T_wo
     for name in ("files", "segmented"):
         T, w = _true_frame(runs[name][0], T_cam_obj_true)
         assert len(T) > 0, name
-        res = run_trials(mesh, T[:1], w[:1], SimConfig(), SerialRunner(), progress=False)
-        print(name, "best grasp on the true mesh:", res[0])
+        res = run_trials(mesh, T[:1], None if open_start else w[:1], sim, SerialRunner(), progress=False)
+        print(name, f"{len(T)} grasps; best grasp on the true mesh:", res[0])
         assert res[0].success, (name, res[0])

@@ -173,7 +173,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     observed table plane in that frame (``fgcore.transforms.table_plane`` of T_world_cam @
     T_cam_obj_est) for the inference's table check; None = z at the completed mesh's lowest point.
     """
-    from fgcore.sim import run_trials
+    from fgcore.sim import REASONS, run_trials
 
     times = {}
     t0 = time.perf_counter()
@@ -194,7 +194,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
         results = run_trials(mesh, moved.T, None if cfg.filter_open_start else moved.width, filter_config, runner, progress=progress)
         ok = np.array([r.success for r in results], dtype=bool)
     else:
-        ok = np.ones(len(moved.T), dtype=bool)
+        results, ok = [], np.ones(len(moved.T), dtype=bool)
     times["s_sim_filter"] = time.perf_counter() - t
     stats = {
         "n_source_grasps": int(len(source.T)),
@@ -202,6 +202,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
         "n_transferred": int(len(moved.T)),
         "n_survived": int(ok.sum()),
         "n_primitives_target": int(np.isfinite(centres_tgt).all(axis=1).sum()),
+        **{f"filter_{r}": sum(x.reason == r for x in results) for r in REASONS if r != "success"},  # why the filter rejected
         **{f"dropped_{k}": v for k, v in moved.dropped.items()},
     }
 
