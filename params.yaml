@@ -190,7 +190,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   pre_fit: true             # false = ablation A2 (fine-tune from scratch)
   width_from_completion: true   # false = ablation A1 (coarse width)
   max_contact_shift: 0.02
-  fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1}   # paper: 40 iterations
+  fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, balance_validity: true}   # paper: 40 iterations; class-balanced validity BCE (few survivors)
   targets: {n_surface: 0, radius: 0.005, contact_margin: 0.003}   # label only the transferred contacts (see docs/evaluation.md)
   infer: {n_points: 5000, pregrasp_margin: 0.08}   # collision check fully open, as the filter and evaluate start (open_start)
   baselines: true

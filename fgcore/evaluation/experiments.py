@@ -66,6 +66,22 @@ def changed_params(rows: list[dict], baseline: dict, sections: Iterable[str] = (
     return out
 
 
+def _fmt(value: Any) -> str:
+    """A param value as typed in ``-S`` (dvc reports 10000 as 10000.0)."""
+    if isinstance(value, float) and value.is_integer():
+        return str(int(value))
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def _drop_committed_twin(rows: list[dict]) -> list[dict]:
+    """Without the baseline commit's row when it equals the workspace row (a clean workspace)."""
+    if len(rows) < 2 or _name(rows[0]) != "workspace":
+        return rows
+    ws, twin = rows[0], rows[1]
+    same = all(unflatten(ws, m) == unflatten(twin, m) for m in METHODS) and not changed_params([twin], ws)[_name(twin)]
+    return [ws] + rows[2:] if same else rows
+
+
 def experiments_summary(rows: list[dict], method: str = "funcgrasp") -> dict:
     """``{f"{method}@{experiment}": {mode: ...}}`` for every row that has ``method``'s metrics."""
     out = {}
@@ -86,6 +102,7 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     from fgcore.evaluation.report import markdown_table
 
     rows = [r for r in rows if unflatten(r, "funcgrasp")]
+    rows = _drop_committed_twin(rows)
     if not rows:
         raise FuncGraspError("dvc exp show: no experiment has artifacts/evaluate/metrics.json (run `dvc repro` or `dvc exp run` first)")
     names = [_name(r) for r in rows]
@@ -97,7 +114,8 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     summary = {f"{m}@{baseline_name}": unflatten(base, m) for m in ("antipodal_cloud", "fixed_transfer")}
     summary = {k: v for k, v in summary.items() if v}
     summary.update(experiments_summary(rows))
-    modes = sorted({mode for v in summary.values() for mode in v})
+    found = {mode for v in summary.values() for mode in v}
+    modes = [m for m in ("executed", "canonical") if m in found] + sorted(found - {"executed", "canonical"})
     titles = {"executed": "Executed through the estimated pose, per experiment", "canonical": "Canonical frame, per experiment"}
     parts = ["# FuncGrasp experiments (simulation, true meshes)", "",
              f"One row per `dvc exp` experiment (FuncGrasp), the baselines from `{baseline_name}`. "
@@ -107,7 +125,7 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     diff = changed_params(rows, base)
     parts += ["### What each experiment changed", "", "| experiment | parameters (vs " + baseline_name + ") |", "|---|---|"]
     for name in names:
-        text = ", ".join(f"`{k}={v}`" for k, v in sorted(diff[name].items()))
+        text = ", ".join(f"`{k}={_fmt(v)}`" for k, v in sorted(diff[name].items()))
         parts.append(f"| {name} | {text or ('(baseline)' if name == baseline_name else 'none')} |")
     return "\n".join(parts) + "\n"
 

@@ -73,8 +73,11 @@ class TransferConfig:
     measured in docs/evaluation.md)."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
-    fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40))
-    """Fine-tuning (paper: 40 iterations, 2k points, Adam)."""
+    fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40, balance_validity=True))
+    """Fine-tuning (paper: 40 iterations, 2k points, Adam). Class-balanced validity BCE by default:
+    with few survivors among many rejected grasps (the predict demo mug: 5 of 253) the plain BCE
+    left 4 valid points of 5,000 (3 grasps), balanced 23 grasps; on Table I omni 71.5 vs 73.8 %,
+    best 75 vs 50 % (docs/evaluation.md)."""
     targets: TargetConfig = field(default_factory=lambda: TargetConfig(n_surface=0))
     """How fine-tuning targets are built from the transferred grasps and their verdicts
     (``n_surface`` > 0 also labels that many uniform surface points, invalid unless near a survivor)."""

@@ -46,10 +46,18 @@ def test_markdown_has_a_row_per_experiment_with_intervals_and_changed_params():
     assert "FuncGrasp (ours) (A3-no-filter) | 65.8% [56, 76] (700)" in md
     assert "FuncGrasp (ours) (A2-no-prefit) | 62.9% [53, 73] (700)" in md
     assert "Antipodal sampler on the partial cloud (workspace) | 66.0%" in md
-    assert "| A3-no-filter | `transfer.sim_filter=False` |" in md
+    assert "| A3-no-filter | `transfer.sim_filter=false` |" in md
     assert "| workspace | (baseline) |" in md
     diff = changed_params(rows, rows[0])
     assert diff == {"workspace": {}, "A3-no-filter": {"transfer.sim_filter": False}, "A2-no-prefit": {"transfer.pre_fit": False}}
+    assert md.index("### Executed") < md.index("### What each")
+    # the baseline commit's row equals a clean workspace: shown once; a changed one is kept
+    twin = row("main", 0.706, {"transfer.sim_filter": True, "transfer.pre_fit": True})
+    assert "(main)" not in experiments_markdown([rows[0], twin] + rows[1:], ("mug",))
+    other = row("main", 0.5, {"transfer.sim_filter": True, "transfer.pre_fit": True})
+    assert "FuncGrasp (ours) (main) | 50.0%" in experiments_markdown([rows[0], other], ("mug",))
+    dense = row("dense", 0.7, {"transfer.sim_filter": True, "transfer.pre_fit": True, "transfer.infer.n_points": 10000.0})
+    assert "`transfer.infer.n_points=10000`" in experiments_markdown([rows[0], dense], ("mug",))
 
 
 def test_no_metrics_or_unknown_baseline_is_a_clear_error():
