@@ -189,6 +189,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   sim_filter: true          # false = ablation A3
   pre_fit: true             # false = ablation A2 (fine-tune from scratch)
   width_from_completion: true   # false = ablation A1 (coarse width)
+  verify_top: 10            # the 10 best-ranked grasps simulated on the completed mesh; those that hold go first (0 = rank by confidence only)
   max_contact_shift: 0.02
   fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, balance_validity: true}   # paper: 40 iterations; class-balanced validity BCE (few survivors)
   targets: {n_surface: 0, radius: 0.005, contact_margin: 0.003}   # label only the transferred contacts (see docs/evaluation.md)

@@ -107,7 +107,12 @@ def poses_and_widths(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
 
 def keep_ranked(table: pa.Table, keep: np.ndarray) -> pa.Table:
     """Rows ``keep`` ((N,) bool) of a ranked grasps table, order kept, ``grasp_id`` and ``rank`` renumbered 0..K-1."""
-    idx = np.flatnonzero(np.asarray(keep, dtype=bool))
+    return take_ranked(table, np.flatnonzero(np.asarray(keep, dtype=bool)))
+
+
+def take_ranked(table: pa.Table, idx: np.ndarray) -> pa.Table:
+    """Rows ``idx`` ((K,) int) of a grasps table in that order, ``grasp_id`` and ``rank`` renumbered 0..K-1."""
+    idx = np.asarray(idx, dtype=np.int64).reshape(-1)
     t = table.take(pa.array(idx, pa.int64()))
     n = np.arange(len(idx), dtype=np.int64)
     for name in ("grasp_id", "rank"):

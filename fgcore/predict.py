@@ -457,7 +457,7 @@ def _empty_transfer(reason: str):
     from fgcore.grasps import make_grasps_table
     from fgcore.transfer.pipeline import TargetResult
 
-    stats = {"transfer_error": reason, **{k: 0.0 for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer")}}
+    stats = {"transfer_error": reason, **{k: 0.0 for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer", "s_verify")}}
     return TargetResult(make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
 
 
@@ -536,7 +536,7 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
         # nothing to fine-tune on: no grasps for this frame (reported, outputs still written)
         log.warning("no grasps: %s", exc)
         res = _empty_transfer(str(exc))
-    for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer"):
+    for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer", "s_verify"):
         timings[k[2:]] = float(res.stats[k])
     timings["primitives"] = t_primitives
     if "transfer_error" in res.stats:

@@ -71,6 +71,11 @@ class TransferConfig:
     """Filter trials start fully open (as ACRONYM's labels, our calibration and ``evaluate.open_start``
     do) rather than at the transferred width + margin (``false``: the pre-shaped protocol,
     measured in docs/evaluation.md)."""
+    verify_top: int = 10
+    """The top-ranked inferred grasps simulated on the completed mesh (as the filter, same
+    decomposition and start); those that hold move to the front, in confidence order, so the best
+    grasp is one the simulator accepts on the pipeline's own shape estimate (0 = off, the paper's
+    ranking by confidence alone; needs ``sim_filter``)."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40, balance_validity=True))
@@ -91,6 +96,7 @@ class TransferConfig:
         check(self.max_per_primitive >= 1, "max_per_primitive", "must be >= 1")
         check(self.primitive_points >= 16, "primitive_points", "must be >= 16")
         check(self.max_contact_shift > 0, "max_contact_shift", "must be > 0")
+        check(self.verify_top >= 0, "verify_top", "must be >= 0")
         check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
         check(self.filter_max_hulls >= 1, "filter_max_hulls", "must be >= 1")
 
@@ -156,6 +162,20 @@ def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg:
     return Source(mesh, shape_field, model, centres, T, w, labels_T, labels_w)
 
 
+def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False):
+    """Simulate the ``cfg.verify_top`` best-ranked grasps on the completed ``mesh`` and move the
+    ones that hold to the front (each group keeps its confidence order) -> (table, how many held)."""
+    from fgcore.grasps import poses_and_widths, take_ranked
+    from fgcore.sim import run_trials
+
+    T, w = poses_and_widths(table)
+    k = min(cfg.verify_top, len(T))
+    res = run_trials(mesh, T[:k], None if cfg.filter_open_start else w[:k], filter_config, runner, progress=progress)
+    held = np.array([r.success for r in res], dtype=bool)
+    order = np.concatenate([np.flatnonzero(held), np.flatnonzero(~held), np.arange(k, len(T))])
+    return take_ranked(table, order), int(held.sum())
+
+
 @dataclass
 class TargetResult:
     """One target's outputs: the grasps tables of each method and the step statistics."""
@@ -192,8 +212,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     times["s_transfer"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls)
     if cfg.sim_filter and len(moved.T):
-        filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls)
         results = run_trials(mesh, moved.T, None if cfg.filter_open_start else moved.width, filter_config, runner, progress=progress)
         ok = np.array([r.success for r in results], dtype=bool)
     else:
@@ -234,6 +254,11 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, table=table, object_id=object_id, origin="funcgrasp")
     times["s_infer"] = time.perf_counter() - t
     stats.update({f"infer_{k}": v for k, v in inf.items()})
+
+    t = time.perf_counter()
+    if cfg.verify_top and cfg.sim_filter and table.num_rows:
+        table, stats["n_verified_top"] = verify_top(table, mesh, cfg, filter_config, runner, progress)
+    times["s_verify"] = time.perf_counter() - t
 
     fixed = None
     if cfg.baselines:

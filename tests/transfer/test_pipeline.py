@@ -73,3 +73,21 @@ def test_transfer_to_a_thinner_cylinder(source):
     # the fixed-set baseline moves every successful label
     assert res.fixed_transfer is not None and 0 < res.fixed_transfer.num_rows <= len(source.labels_T)
     assert res.centres is not None and res.centres.shape == ring(r).shape
+
+
+
+def test_verify_top_puts_grasps_that_hold_first():
+    """Hand-made ranking on a box: grasps 1 and 3 (of the top 4) miss the box; verify_top(4) moves
+    0 and 2 to the front, keeps each group in confidence order and leaves rank >= 4 alone."""
+    from fgcore.grasps import make_grasps_table
+    from fgcore.transfer.pipeline import verify_top
+
+    box = trimesh.creation.box([0.04, 0.06, 0.10])
+    x = np.array([0.0, 0.09, 0.0, 0.09, 0.0])  # 9 cm beside the box: no contact
+    p = np.stack([x - 0.02, 0 * x, np.full(5, 0.05 - 0.025)], 1)
+    T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (5, 1)), np.tile([1.0, 0, 0], (5, 1)), np.full(5, 0.04))
+    table = make_grasps_table(T, np.full(5, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4, 3, 2, 1]), rank=np.arange(5))
+    out, held = verify_top(table, box, TransferConfig(verify_top=4), SimConfig(), SerialRunner())
+    assert held == 2
+    assert out.column("confidence").to_pylist() == [5.0, 3.0, 4.0, 2.0, 1.0]
+    assert out.column("rank").to_pylist() == list(range(5)) and out.column("grasp_id").to_pylist() == list(range(5))
