@@ -32,13 +32,17 @@ def _set(tree: dict, path: list[str], value: Any) -> None:
     tree[path[-1]] = value
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and not (isinstance(value, float) and math.isnan(value))
+
+
 def unflatten(row: dict, method: str) -> dict:
     """``{mode: {category|avg: {...}}}`` of one method from a flat exp_show row ({} if absent)."""
     out: dict = {}
     prefix = method + "."
     for key, value in row.items():
         k = _strip(str(key))
-        if k.startswith(prefix) and value is not None and not (isinstance(value, float) and math.isnan(value)):
+        if k.startswith(prefix) and _is_number(value):  # "!" = not available (a running or failed experiment)
             _set(out, k[len(prefix):].split("."), value)
     return out
 
@@ -73,13 +77,16 @@ def _fmt(value: Any) -> str:
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
-def _drop_committed_twin(rows: list[dict]) -> list[dict]:
-    """Without the baseline commit's row when it equals the workspace row (a clean workspace)."""
-    if len(rows) < 2 or _name(rows[0]) != "workspace":
-        return rows
-    ws, twin = rows[0], rows[1]
-    same = all(unflatten(ws, m) == unflatten(twin, m) for m in METHODS) and not changed_params([twin], ws)[_name(twin)]
-    return [ws] + rows[2:] if same else rows
+def _is_experiment(row: dict) -> bool:
+    """An experiment row of exp_show (``typ`` branch_base / branch_commit, or named), not a commit."""
+    typ = row.get("typ")
+    return str(typ).startswith("branch") if typ else bool(row.get("Experiment"))
+
+
+def select_rows(rows: list[dict]) -> list[dict]:
+    """The workspace and every experiment; other commits' own rows are left out (``num`` > 1 lists
+    the commits the experiments were run from; their metrics are not the workspace's baseline)."""
+    return [r for r in rows if _name(r) == "workspace" or _is_experiment(r)]
 
 
 def experiments_summary(rows: list[dict], method: str = "funcgrasp") -> dict:
@@ -101,8 +108,7 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     """
     from fgcore.evaluation.report import markdown_table
 
-    rows = [r for r in rows if unflatten(r, "funcgrasp")]
-    rows = _drop_committed_twin(rows)
+    rows = [r for r in select_rows(rows) if unflatten(r, "funcgrasp")]
     if not rows:
         raise FuncGraspError("dvc exp show: no experiment has artifacts/evaluate/metrics.json (run `dvc repro` or `dvc exp run` first)")
     names = [_name(r) for r in rows]
@@ -130,21 +136,22 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     return "\n".join(parts) + "\n"
 
 
-def exp_rows(repo: str | None = None) -> list[dict]:
-    """``dvc.api.exp_show()`` of the project (all experiments of HEAD, the workspace first)."""
+def exp_rows(repo: str | None = None, num: int = 1) -> list[dict]:
+    """``dvc.api.exp_show(num=num)`` of the project: the workspace and the experiments of the last
+    ``num`` commits."""
     import dvc.api
 
     try:
-        return list(dvc.api.exp_show(repo=repo))
+        return list(dvc.api.exp_show(repo=repo, num=num))
     except Exception as exc:  # dvc raises its own error types; one line for the user
         raise FuncGraspError(f"dvc exp show failed: {exc}") from None
 
 
-def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None) -> str:
+def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None, num: int = 1) -> str:
     """Collect the experiments with ``exp_rows`` and write their Markdown table to ``out`` atomically -> the text."""
     from fgcore.artifacts import atomic_path
 
-    text = experiments_markdown(exp_rows(repo), categories, baseline_name)
+    text = experiments_markdown(exp_rows(repo, num), categories, baseline_name)
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text)
     return text

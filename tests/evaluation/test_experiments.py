@@ -51,13 +51,20 @@ def test_markdown_has_a_row_per_experiment_with_intervals_and_changed_params():
     diff = changed_params(rows, rows[0])
     assert diff == {"workspace": {}, "A3-no-filter": {"transfer.sim_filter": False}, "A2-no-prefit": {"transfer.pre_fit": False}}
     assert md.index("### Executed") < md.index("### What each")
-    # the baseline commit's row equals a clean workspace: shown once; a changed one is kept
-    twin = row("main", 0.706, {"transfer.sim_filter": True, "transfer.pre_fit": True})
-    assert "(main)" not in experiments_markdown([rows[0], twin] + rows[1:], ("mug",))
-    other = row("main", 0.5, {"transfer.sim_filter": True, "transfer.pre_fit": True})
-    assert "FuncGrasp (ours) (main) | 50.0%" in experiments_markdown([rows[0], other], ("mug",))
+    # commit rows (exp_show typ "baseline", no experiment name) are not experiments: left out
+    commit = row("x", 0.5, {"transfer.sim_filter": True}) | {"Experiment": None, "rev": "main", "typ": "baseline"}
+    exp = row("A9", 0.6, {"transfer.sim_filter": True}) | {"typ": "branch_commit"}
+    md2 = experiments_markdown([rows[0] | {"Experiment": None, "rev": "workspace", "typ": "baseline"}, commit, exp], ("mug",))
+    assert "(main)" not in md2 and "(A9) | 60.0%" in md2 and "(workspace) | 70.6%" in md2
     dense = row("dense", 0.7, {"transfer.sim_filter": True, "transfer.pre_fit": True, "transfer.infer.n_points": 10000.0})
     assert "`transfer.infer.n_points=10000`" in experiments_markdown([rows[0], dense], ("mug",))
+
+
+def test_a_running_experiment_without_metrics_is_left_out():
+    running = {"Experiment": "no-verify", "rev": "641e4de", "State": "Running", "funcgrasp.executed.avg.omni": "!",
+               "funcgrasp.executed.mug.omni.value": "!"}
+    md = experiments_markdown([row("workspace", 0.7, {}), running], ("mug",))
+    assert "no-verify" not in md and "(workspace) | 70.0%" in md
 
 
 def test_no_metrics_or_unknown_baseline_is_a_clear_error():
