@@ -74,7 +74,8 @@ def _fmt(value: Any) -> str:
     """A param value as typed in ``-S`` (dvc reports 10000 as 10000.0)."""
     if isinstance(value, float) and value.is_integer():
         return str(int(value))
-    return str(value).lower() if isinstance(value, bool) else str(value)
+    text = str(value)
+    return text.lower() if text in ("True", "False") else text  # as YAML spells booleans
 
 
 def _is_experiment(row: dict) -> bool:
