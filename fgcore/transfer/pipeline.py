@@ -12,9 +12,12 @@ For one target with a completed shape (``ShapeField`` + its mesh, metric canonic
    points: contacts of survivors are valid, contacts of rejected grasps invalid, and by default
    (``targets.n_surface: 0``) no other surface point is labelled, so the pre-fitted field keeps
    its prior away from the transferred grasps instead of being pushed to "invalid" everywhere
-   (with ~30 survivors on a bottle that left no valid point at all; measured);
+   (with ~30 survivors on a bottle that left no valid point at all; measured); the validity BCE
+   is class-balanced (``fit.balance_validity``) because survivors are often a few percent;
 5. query it at ``infer.n_points`` surface points: valid, collision-free, ranked grasps (ablation
-   A1 keeps the coarse width instead of the width search on the completed occupancy).
+   A1 keeps the coarse width instead of the width search on the completed occupancy);
+6. simulate the ``verify_top`` best-ranked on the completed mesh and put those that hold first
+   (``verify_top``; not in the paper, which ranks by the shape-aware confidence alone).
 
 The two baselines run on the same target: ``fixed_transfer`` moves the *whole* successful source
 label set through the same primitive correspondences (a fixed-size set as TransGrasp, no field,
@@ -81,8 +84,8 @@ class TransferConfig:
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40, balance_validity=True))
     """Fine-tuning (paper: 40 iterations, 2k points, Adam). Class-balanced validity BCE by default:
     with few survivors among many rejected grasps (the predict demo mug: 5 of 253) the plain BCE
-    left 4 valid points of 5,000 (3 grasps), balanced 23 grasps; on Table I omni 71.5 vs 73.8 %,
-    best 75 vs 50 % (docs/evaluation.md)."""
+    left 4 valid points of 5,000 (3 grasps), balanced 23 grasps; on Table I (with verify_top)
+    omni 71.9 vs 74.9 %, best 91.7 vs 83.3 % (docs/evaluation.md)."""
     targets: TargetConfig = field(default_factory=lambda: TargetConfig(n_surface=0))
     """How fine-tuning targets are built from the transferred grasps and their verdicts
     (``n_surface`` > 0 also labels that many uniform surface points, invalid unless near a survivor)."""
