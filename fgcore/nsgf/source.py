@@ -61,11 +61,12 @@ class FitSourceConfig:
     sim_start_filter: bool = True
     """Drop inferred grasps whose hand starts inside the simulator's object (``fgcore.sim.start_free``,
     the exact start test, ~1 ms a grasp), as the labeller does for its candidates: the source mesh
-    is known, and the box/surface-point check misses the convex parts being fatter than a thin
-    curved wall (bowl: 214 of 300 simulated grasps were ``initial_collision`` without it)."""
+    is known, and the box/surface-point check misses some overlaps with the convex parts (default
+    mug source: 133 of 368 inferred grasps dropped; bowl 0, bottle 1)."""
     sim_open_start: bool = True
     """Simulate (and start-filter) fully open, as the labels, the transfer filter and
-    ``evaluate.open_start`` do; False starts at each grasp's width + ``sim.pre_open_margin``."""
+    ``evaluate.open_start`` do; False starts at each grasp's width + ``sim.pre_open_margin`` (the
+    old behaviour, under which 214 of 300 bowl-source grasps started in collision)."""
     sim_label_grasps: int = 100
     """Label grasps re-simulated with our simulator (seeded random subset, fully open start) for
     ``labels_sim_success_rate``, the like-for-like reference of ``sim_success_rate``; 0 = none."""
