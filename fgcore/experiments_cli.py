@@ -11,7 +11,7 @@ def main(
     out: str = typer.Option("artifacts/experiments.md", help="Markdown file to write (atomically)"),
     params: str = typer.Option("params.yaml", help="params file (base.categories gives the columns)"),
     baseline: Optional[str] = typer.Option(None, help="experiment the others are compared with (default: workspace)"),
-    num: int = typer.Option(1, help="include the experiments of the last NUM commits (dvc exp show --num)"),
+    rev: Optional[str] = typer.Option(None, help="the commit the experiments were run from (default: HEAD)"),
 ) -> None:
     """Table I for every `dvc exp` experiment (FuncGrasp per experiment, the baselines of the baseline row), with 95% intervals."""
     from fgcore.config import load_stage
@@ -19,5 +19,5 @@ def main(
     from fgcore.evaluation.run import EvaluateConfig
 
     base, _ = load_stage(params, "evaluate", EvaluateConfig)
-    text = write_experiments(out, tuple(base.categories), baseline, num=num)
+    text = write_experiments(out, tuple(base.categories), baseline, rev=rev)
     typer.echo(text)

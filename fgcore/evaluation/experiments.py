@@ -64,7 +64,7 @@ def changed_params(rows: list[dict], baseline: dict, sections: Iterable[str] = (
         diff = {}
         for key, value in row.items():
             k = _strip(str(key))
-            if _is_param(k, sections) and not k.startswith(METHODS) and value != baseline.get(key):
+            if _is_param(k, sections) and value != baseline.get(key):
                 diff[k] = value
         out[_name(row)] = diff
     return out
@@ -85,8 +85,8 @@ def _is_experiment(row: dict) -> bool:
 
 
 def select_rows(rows: list[dict]) -> list[dict]:
-    """The workspace and every experiment; other commits' own rows are left out (``num`` > 1 lists
-    the commits the experiments were run from; their metrics are not the workspace's baseline)."""
+    """The workspace and every experiment; commit rows are left out (the commit the experiments
+    were run from is listed too; its metrics are not necessarily the workspace's)."""
     return [r for r in rows if _name(r) == "workspace" or _is_experiment(r)]
 
 
@@ -137,22 +137,22 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     return "\n".join(parts) + "\n"
 
 
-def exp_rows(repo: str | None = None, num: int = 1) -> list[dict]:
-    """``dvc.api.exp_show(num=num)`` of the project: the workspace and the experiments of the last
-    ``num`` commits."""
+def exp_rows(repo: str | None = None, rev: str | None = None) -> list[dict]:
+    """``dvc.api.exp_show`` of the project: the workspace and the experiments run from ``rev``
+    (a commit; default HEAD)."""
     import dvc.api
 
     try:
-        return list(dvc.api.exp_show(repo=repo, num=num))
+        return list(dvc.api.exp_show(repo=repo, revs=[rev] if rev else None))
     except Exception as exc:  # dvc raises its own error types; one line for the user
         raise FuncGraspError(f"dvc exp show failed: {exc}") from None
 
 
-def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None, num: int = 1) -> str:
+def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None, rev: str | None = None) -> str:
     """Collect the experiments with ``exp_rows`` and write their Markdown table to ``out`` atomically -> the text."""
     from fgcore.artifacts import atomic_path
 
-    text = experiments_markdown(exp_rows(repo, num), categories, baseline_name)
+    text = experiments_markdown(exp_rows(repo, rev), categories, baseline_name)
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text)
     return text

@@ -64,6 +64,9 @@ def test_label_mesh_verdicts_are_those_of_the_chosen_start(box):
         T, w, res, _ = label_mesh(box, 12, np.random.default_rng(1), runner=SerialRunner(), progress=False, open_start=open_start)
         again = run_trials(box, T, None if open_start else w, runner=SerialRunner(), progress=False)
         assert [r.reason for r in res] == [r.reason for r in again]
+    # the two protocols disagree on some of these grasps, so a labeller ignoring the flag fails above
+    other = run_trials(box, T, None, runner=SerialRunner(), progress=False)
+    assert [r.reason for r in res] != [r.reason for r in other]
 
 
 def test_contact_widths_known_answer(box):
