@@ -105,6 +105,9 @@ class GraspSimulator:
             deterministicOverlappingPairs=1,
         )
         self._col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=obj.decomposition)
+        # a token visual shape: without one pybullet triangulates every convex part into a
+        # visual mesh at each body creation (~30 ms for 31 parts, 2 ms with it); physics unchanged
+        self._vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=1e-3)
         self._spec = obj
         self._urdf = str(hand_urdf(config.friction, config.spinning_friction))
         self._build()
@@ -117,6 +120,7 @@ class GraspSimulator:
         self.obj = p.createMultiBody(
             baseMass=obj.mass,
             baseCollisionShapeIndex=self._col,
+            baseVisualShapeIndex=self._vis,
             baseInertialFramePosition=list(obj.com),
             baseInertialFrameOrientation=list(obj.inertia_quat),
         )
@@ -281,9 +285,18 @@ class GraspSimulator:
             pos, quat = p.multiplyTransforms(pos0, quat0, dp, dq)
             p.changeConstraint(self.hold, pos, quat, maxForce=2000.0)
             p.stepSimulation()
-            if k % 8 == 7 and self._unstable():
-                return "unstable"
+            if k % 8 == 7:
+                if self._unstable():
+                    return "unstable"
+                if self._let_go():
+                    return "dropped_shaking"
         return None
+
+    def _let_go(self) -> bool:
+        """The fingers are shut (opening < ``min_closed_width``) and neither touches the object:
+        the final test can no longer pass, so the shake or lift stops early (same verdict)."""
+        return self._opening() < self.cfg.min_closed_width and not (
+            self._touching(LEFT_FINGER) or self._touching(RIGHT_FINGER))
 
     def _lift(self, T0: np.ndarray) -> str | None:
         cfg = self.cfg
@@ -296,8 +309,11 @@ class GraspSimulator:
             T[:3, 3] -= frac * cfg.lift_height * self.gravity_dir
             self._set_hand(T)
             self.p.stepSimulation()
-            if k % 8 == 7 and self._unstable():
-                return "unstable"
+            if k % 8 == 7:
+                if self._unstable():
+                    return "unstable"
+                if self._let_go():
+                    return "dropped_lifting"
         return None
 
     def close(self) -> None:
