@@ -229,10 +229,11 @@ def consistency_summary(counts: list[dict]) -> dict:
 
 # -- running ----------------------------------------------------------------------------------
 def calibrate_object(obj: CalibrationObject, config: SimConfig, runner: TrialRunner, n: int | None,
-                     seed: int = 0) -> tuple[dict, np.ndarray, np.ndarray]:
+                     seed: int = 0, dump: str | Path | None = None) -> tuple[dict, np.ndarray, np.ndarray]:
     """Agreement and speed on one object (a seeded subset of ``n`` grasps, or all).
 
-    Returns (report, sim (K,) bool, flex (K,) bool)."""
+    Returns (report, sim (K,) bool, flex (K,) bool); ``dump``: a folder to write the per-grasp
+    verdicts to (``<name>.npz``: index, sim, flex, reason, width, tip_margin)."""
     g = read_acronym(obj.path)
     mesh = load_acronym_mesh(obj.path)
     idx = np.arange(len(g.transforms))
@@ -244,6 +245,12 @@ def calibrate_object(obj: CalibrationObject, config: SimConfig, runner: TrialRun
     dt = time.perf_counter() - t0
     sim = np.array([r.success for r in results])
     ref = np.asarray(g.success[idx], bool)
+    if dump is not None:  # per-grasp verdicts for analysis
+        Path(dump).mkdir(parents=True, exist_ok=True)
+        np.savez(Path(dump) / f"{obj.name}.npz", index=idx, sim=sim, flex=ref, reason=np.array([r.reason for r in results]),
+                 width=np.array([r.width for r in results]), tip_margin=np.array([r.tip_margin for r in results]),
+                 closing_motion=np.array([r.closing_motion for r in results]),
+                 shaking_motion=np.array([r.shaking_motion for r in results]))
     out = agreement(sim, ref)
     out["kappa_ci95"] = kappa_interval([(sim, ref)], seed=seed)
     reasons = [r.reason for r in results]
@@ -258,8 +265,8 @@ def calibrate_object(obj: CalibrationObject, config: SimConfig, runner: TrialRun
 
 
 def calibrate(objects: list[CalibrationObject], config: SimConfig | None = None, runner: TrialRunner | None = None,
-              n_per_object: int | None = None, seed: int = 0) -> dict:
-    """Calibration report over ``objects`` (see module docstring)."""
+              n_per_object: int | None = None, seed: int = 0, dump: str | Path | None = None) -> dict:
+    """Calibration report over ``objects`` (see module docstring; ``dump`` as in ``calibrate_object``)."""
     config = config or SimConfig()
     runner = runner or LocalRunner(processes=2)
     if not objects:
@@ -268,7 +275,7 @@ def calibrate(objects: list[CalibrationObject], config: SimConfig | None = None,
     from tqdm import tqdm
 
     for obj in tqdm(objects, desc="calibration objects", unit="object"):
-        r, sim, ref = calibrate_object(obj, config, runner, n_per_object, seed)
+        r, sim, ref = calibrate_object(obj, config, runner, n_per_object, seed, dump)
         log.info("%s: accuracy %.3f kappa %.3f (%.1f trials/s)", obj.name, r["accuracy"], r["kappa"], r["trials_per_second"])
         per[obj.name] = r
         groups.setdefault(obj.category, []).append((sim, ref))
@@ -316,6 +323,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0, help="seed of the grasp subsets (with --n-per-object)")
     ap.add_argument("--params", default=str(REPO / "params.yaml"), help="params file whose sim: section is the base config")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--dump", default=None, help="folder for per-grasp verdicts (<object>.npz)")
     ap.add_argument("--set", nargs="*", default=[], help="SimConfig overrides key=value (YAML values)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(message)s")
@@ -337,7 +345,7 @@ def main(argv: list[str] | None = None) -> None:
         base = load_params(Path(args.params)).get("sim") or {}
         overrides = {k: yaml.safe_load(v) for k, v in (s.split("=", 1) for s in args.set)}
         config = from_dict(SimConfig, {**base, **overrides}, "sim")
-        report = calibrate(chosen, config, LocalRunner(args.processes), args.n_per_object, args.seed)
+        report = calibrate(chosen, config, LocalRunner(args.processes), args.n_per_object, args.seed, args.dump)
     except FuncGraspError as e:
         print(f"error: {e}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -59,12 +59,18 @@ class TrialResult:
     tip_margin : after closing, the distance (m) along the approach from the fingertips
         (z = 0.112) to the force-weighted mean contact of the finger whose contact lies closer to
         its tip (nan without contacts on both fingers).
+    closing_motion : displacement (m) of the object's centre of mass during closing, in the
+        object frame (ACRONYM's ``object_motion_during_closing_linear``; nan if not closed).
+    shaking_motion : displacement (m) of the object relative to the hand from the end of
+        closing to the end of the shake or lift (nan if not shaken).
     """
 
     success: bool
     reason: str
     width: float = float("nan")
     tip_margin: float = float("nan")
+    closing_motion: float = float("nan")
+    shaking_motion: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -249,20 +255,30 @@ class GraspSimulator:
         if self._unstable():
             return TrialResult(False, "unstable")
         width_closed = self._opening()
+        moved = float(np.linalg.norm(np.asarray(p.getBasePositionAndOrientation(self.obj)[0]) - np.asarray(self._spec.com)))
+        rel0 = self._object_in_hand()
         left, right = self._touching(LEFT_FINGER), self._touching(RIGHT_FINGER)
         if not left and not right:
-            return TrialResult(False, "no_contact", width_closed)
+            return TrialResult(False, "no_contact", width_closed, closing_motion=moved)
         if not (left and right) or width_closed < cfg.min_closed_width:
-            return TrialResult(False, "slipped_closing", width_closed)
+            return TrialResult(False, "slipped_closing", width_closed, closing_motion=moved)
         margin = self._tip_margin()
         if cfg.min_tip_margin > 0 and not margin >= cfg.min_tip_margin:
-            return TrialResult(False, "slipped_closing", width_closed, margin)
+            return TrialResult(False, "slipped_closing", width_closed, margin, moved)
         fail = self._shake(T0) if cfg.protocol == "shake" else self._lift(T0)
+        shaken = float(np.linalg.norm(self._object_in_hand() - rel0))
         if fail is not None:
-            return TrialResult(False, fail, width_closed, margin)
+            return TrialResult(False, fail, width_closed, margin, moved, shaken)
         if self._touching(LEFT_FINGER) and self._touching(RIGHT_FINGER) and self._opening() >= cfg.min_closed_width:
-            return TrialResult(True, "success", width_closed, margin)
-        return TrialResult(False, "dropped_shaking" if cfg.protocol == "shake" else "dropped_lifting", width_closed, margin)
+            return TrialResult(True, "success", width_closed, margin, moved, shaken)
+        return TrialResult(False, "dropped_shaking" if cfg.protocol == "shake" else "dropped_lifting", width_closed, margin, moved, shaken)
+
+    def _object_in_hand(self) -> np.ndarray:
+        """(3,) the object's centre of mass in the hand frame (m)."""
+        hpos, hquat = self.p.getBasePositionAndOrientation(self.hand)
+        opos, _ = self.p.getBasePositionAndOrientation(self.obj)
+        ipos, iquat = self.p.invertTransform(hpos, hquat)
+        return np.asarray(self.p.multiplyTransforms(ipos, iquat, opos, [0, 0, 0, 1])[0])
 
     def _shake_offsets(self) -> list[tuple[list[float], list[float]]]:
         """The shake trajectory as (position, xyzw quaternion) offsets in the gripper frame, per step."""
