@@ -58,8 +58,10 @@ class SimConfig:
     min_tip_margin: float = 0.0
     """A closed grasp whose contact (on either finger) lies closer than this to the fingertip
     edge (m, along the approach) counts as "slipped_closing"; 0 disables the test."""
-    min_closed_width: float = 0.002
-    """Finger opening below which the gripper counts as fully closed (nothing held) (m)."""
+    min_closed_width: float = 0.0005
+    """Finger opening below which the gripper counts as fully closed (nothing held) (m). 0.5 mm:
+    ShapeNet rims are 1-2 mm thick, and at 2 mm 46 of 100 FleX-successful rim pinches of one
+    ACRONYM bowl were called "slipped_closing" (tuning-set bowl agreement 0.772 -> 0.813)."""
     max_object_speed: float = 5.0
     """Object speed above which the simulation counts as "unstable" (m/s)."""
     pre_open_margin: float = 0.01

@@ -162,3 +162,32 @@ def test_both_protocols_known_verdicts_and_roll_invariance(box, protocol):
 def test_lift_rejects_zero_gravity_direction(box):
     with pytest.raises(FuncGraspError, match="gravity_dir"):
         run_trials(box, top_grasp(0.05), None, SimConfig(protocol="lift"), SerialRunner(), gravity_dir=(0, 0, 0), progress=False)
+
+
+def test_thin_wall_pinch_holds():
+    """A 1.2 mm wall pinched between the pads is held (ShapeNet bowls and mugs have 1-2 mm rims;
+    the fully-closed test at 2 mm called such pinches "slipped_closing", 46 of 100 FleX-successful
+    grasps of one ACRONYM bowl)."""
+    plate = trimesh.creation.box([0.0012, 0.06, 0.06])
+    res = run(plate, top_grasp(0.03, width=0.0012, depth=0.02))
+    assert res[0].reason == "success" and res[0].width < 0.005
+    assert res[0].closing_motion < 0.01 and res[0].shaking_motion < 0.01  # held still, not chased
+
+
+@pytest.mark.acronym
+def test_acronym_verdicts_independent_of_order_batching_and_workers():
+    from fgcore.sim.calibrate import find_objects
+    from fgcore.acronym import load_acronym_mesh, read_acronym
+
+    objs = [o for o in find_objects() if o.name.startswith("Bowl_8bb057d1")]
+    if not objs:
+        pytest.skip("../shared/data/acronym absent")
+    g = read_acronym(objs[0].path)
+    mesh = load_acronym_mesh(objs[0].path)
+    T = g.transforms[::33][:60]  # spread over the file: a mix of FleX outcomes
+    key = lambda rs: [(r.reason, r.width) for r in rs]  # noqa: E731
+    serial = key(run_trials(mesh, T, None, CFG, SerialRunner(), batch_size=60, progress=False))
+    pooled = key(run_trials(mesh, T, None, CFG, LocalRunner(processes=2), batch_size=7, progress=False))
+    reverse = key(run_trials(mesh, T[::-1].copy(), None, CFG, LocalRunner(processes=2), batch_size=11, progress=False))[::-1]
+    assert serial == pooled == reverse
+    assert len({r for r, _ in serial}) > 1
