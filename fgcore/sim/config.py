@@ -70,6 +70,9 @@ class SimConfig:
     """CoACD concavity threshold of the object's convex decomposition."""
     max_convex_hulls: int = 32
     """Upper bound on convex parts per object (CoACD ``max_convex_hull``)."""
+    hull_tolerance: float = 0.0
+    """Each convex part is reduced to a subset of its vertices whose hull is within this distance
+    (m) of the part (``fgcore.sim.decompose.simplify_hull``; 0 keeps every vertex)."""
 
     def validate(self) -> None:
         check(self.protocol in ("shake", "lift"), "protocol", "must be 'shake' or 'lift'")
@@ -89,3 +92,4 @@ class SimConfig:
         check(self.contact_distance >= 0, "contact_distance", "must be >= 0")
         check(0 < self.decomposition_threshold < 1, "decomposition_threshold", "must be in (0, 1)")
         check(self.max_convex_hulls >= 1, "max_convex_hulls", "must be >= 1")
+        check(0 <= self.hull_tolerance <= 0.005, "hull_tolerance", "must be in [0, 0.005] m")

@@ -115,3 +115,56 @@ def load_parts(path: str | Path) -> list[tuple[np.ndarray, np.ndarray]]:
     if verts:
         parts.append((np.array(verts), np.array(faces) - offset))
     return parts
+
+
+def simplify_hull(vertices: np.ndarray, tolerance: float) -> np.ndarray:
+    """A subset (K, 3) of a convex part's vertices (V, 3) whose hull lies within ``tolerance`` (m)
+    of the part's hull.
+
+    Greedy: start from the 6 axis-extreme hull vertices and add the vertex farthest outside the
+    current hull (largest facet-plane violation) until none is farther than ``tolerance``. The
+    subset's hull is inside the original, so a part never grows. CoACD hulls of curved walls have
+    hundreds of vertices (a mug: 5,779 over 28 parts) and every GJK support query in Bullet walks
+    all of them; at 0.5 mm most parts keep a few dozen.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
+    v = np.asarray(vertices, dtype=np.float64)
+    try:
+        v = v[ConvexHull(v).vertices]
+    except QhullError:
+        return v
+    sel = sorted({int(i) for i in np.concatenate([np.argmin(v, 0), np.argmax(v, 0)])})
+    while len(sel) < len(v):
+        try:
+            eq = ConvexHull(v[sel]).equations  # (F, 4): n . x + b <= 0 inside
+        except QhullError:  # flat start: add the farthest vertex from the current set
+            far = np.linalg.norm(v[:, None] - v[sel][None], axis=2).min(1)
+            sel.append(int(np.argmax(far)))
+            continue
+        out = (v @ eq[:, :3].T + eq[:, 3]).max(1)
+        out[sel] = -np.inf
+        i = int(np.argmax(out))
+        if out[i] <= tolerance:
+            break
+        sel.append(i)
+    return v[sel]
+
+
+def simplified(path: str | Path, tolerance: float) -> Path:
+    """Path of the decomposition OBJ at ``path`` with every part simplified (``simplify_hull``),
+    cached beside it by content hash and tolerance; ``tolerance`` 0 returns ``path``."""
+    import trimesh
+
+    if tolerance <= 0:
+        return Path(path)
+    path = Path(path)
+    key = hashlib.sha256(path.read_bytes() + repr(("simplify-v1", float(tolerance))).encode()).hexdigest()
+    out = path.parent / f"{key}.obj"
+    if not out.is_file():
+        parts = []
+        for v, _ in load_parts(path):
+            hull = trimesh.Trimesh(simplify_hull(v, tolerance)).convex_hull
+            parts.append((np.asarray(hull.vertices), np.asarray(hull.faces)))
+        write_parts_obj(parts, out)
+    return out

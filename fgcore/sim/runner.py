@@ -106,10 +106,10 @@ def object_spec(mesh, config: SimConfig) -> ObjectSpec:
     """Decompose ``mesh`` (cached) and compute its mass properties for the simulator."""
     from scipy.spatial.transform import Rotation
 
-    from fgcore.sim.decompose import decomposition, load_parts
+    from fgcore.sim.decompose import decomposition, load_parts, simplified
     import trimesh
 
-    path = decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls)
+    path = simplified(decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls), config.hull_tolerance)
     if mesh.is_watertight and mesh.volume > 1e-9:
         solid = mesh
     else:  # open mesh: mass properties of the convex parts

@@ -191,3 +191,19 @@ def test_acronym_verdicts_independent_of_order_batching_and_workers():
     reverse = key(run_trials(mesh, T[::-1].copy(), None, CFG, LocalRunner(processes=2), batch_size=11, progress=False))[::-1]
     assert serial == pooled == reverse
     assert len({r for r, _ in serial}) > 1
+
+
+def test_simplified_hull_is_inside_and_within_tolerance():
+    from scipy.spatial import ConvexHull
+
+    from fgcore.sim.decompose import simplify_hull
+
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.03)  # 2,562 vertices
+    sub = simplify_hull(sphere.vertices, 0.0005)
+    assert 20 < len(sub) < 400
+    assert (np.abs(sphere.vertices[:, None] - sub[None]).sum(2).min(0) < 1e-12).all()  # a subset: never grows
+    eq = ConvexHull(sub).equations
+    assert (sphere.vertices @ eq[:, :3].T + eq[:, 3]).max(1).max() <= 0.0005 + 1e-12
+    assert ConvexHull(sub).volume > 0.97 * ConvexHull(sphere.vertices).volume
+    box = trimesh.creation.box([0.02, 0.03, 0.04])
+    assert len(simplify_hull(box.vertices, 0.0005)) == 8  # a box is already minimal
