@@ -81,6 +81,10 @@ sim:                        # the simulator's one parameter set (all fields: fgc
   finger_force: 70.0        # N per finger
   shake_amplitude: 0.01     # m
   shake_angle: 0.2          # rad
+  shake_steps: 48           # 0.2 s, one period (docs/sim.md: calibration on 31 ACRONYM objects)
+  shake_cycles: 1.0
+  min_closed_width: 0.0005  # m; 1-2 mm rims are pinches, not "fully closed"
+  hull_tolerance: 0.0005    # m; convex parts simplified within 0.5 mm (2x faster trials)
 train_pose:                 # category-level 7-DoF pose estimator (fgcore/geometry/pose.py, docs/geometry.md)
   iterations: 3000          # ~65 s a category on 2 idle cores; 400 left the mug at 48 deg median
   batch_size: 32

@@ -228,6 +228,23 @@ def consistency_summary(counts: list[dict]) -> dict:
 
 
 # -- running ----------------------------------------------------------------------------------
+WIDTH_BANDS = (0.0, 0.01, 0.03, 0.05, 0.065, 0.081)
+"""Bands (m) of the finger opening after closing, for ``width_bands``."""
+
+
+def width_bands(width: np.ndarray, sim: np.ndarray, ref: np.ndarray) -> dict:
+    """Counts per band of the opening after closing (nan: the trial never closed): n, FleX
+    successes, our successes, agreements. (K,) arrays in; {band label: counts}."""
+    width = np.asarray(width, dtype=np.float64)
+    out = {}
+    for lo, hi in zip(WIDTH_BANDS[:-1], WIDTH_BANDS[1:]):
+        k = (width >= lo) & (width < hi)
+        out[f"{lo * 1000:.0f}-{hi * 1000:.0f} mm"] = k
+    out["not closed"] = ~np.isfinite(width)
+    return {b: {"n": int(k.sum()), "flex": int(ref[k].sum()), "sim": int(sim[k].sum()), "agree": int((sim[k] == ref[k]).sum())}
+            for b, k in out.items()}
+
+
 def calibrate_object(obj: CalibrationObject, config: SimConfig, runner: TrialRunner, n: int | None,
                      seed: int = 0, dump: str | Path | None = None) -> tuple[dict, np.ndarray, np.ndarray]:
     """Agreement and speed on one object (a seeded subset of ``n`` grasps, or all).
@@ -254,6 +271,7 @@ def calibrate_object(obj: CalibrationObject, config: SimConfig, runner: TrialRun
     out = agreement(sim, ref)
     out["kappa_ci95"] = kappa_interval([(sim, ref)], seed=seed)
     reasons = [r.reason for r in results]
+    out["width_bands"] = width_bands(np.array([r.width for r in results]), sim, ref)
     out.update(
         category=obj.category, file=obj.path.name, seconds=dt, trials_per_second=len(idx) / dt,
         sim_reasons=dict(sorted(Counter(reasons).items())),
@@ -284,6 +302,11 @@ def calibrate(objects: list[CalibrationObject], config: SimConfig | None = None,
     for c in categories:
         categories[c]["flex_consistency"] = consistency_summary([r["flex_consistency"] for r in per.values() if r["category"] == c])
     overall = pooled([x for g in groups.values() for x in g], seed)
+    bands = {}
+    for r in per.values():
+        for b, c in r["width_bands"].items():
+            bands.setdefault(b, Counter()).update(c)
+    overall["width_bands"] = {b: dict(c) for b, c in bands.items()}
     overall["flex_consistency"] = consistency_summary([r["flex_consistency"] for r in per.values()])
     overall.update(seconds=secs, trials_per_second=overall["n"] / secs)
     return {
@@ -295,6 +318,42 @@ def calibrate(objects: list[CalibrationObject], config: SimConfig | None = None,
         "categories": categories,
         "overall": overall,
     }
+
+
+def markdown(report: dict) -> str:
+    """The calibration report as Markdown tables: per category and overall (with intervals, the
+    FleX self-agreement ceiling and the confusion counts), per object, and our failure reasons
+    split by the FleX label."""
+    def ci(x):
+        return f"[{x[0]:.2f}, {x[1]:.2f}]"
+
+    lines = [f"Split `{report['split']['evaluated']}`, {report['n_per_object'] or 'all'} grasps per object, "
+             f"{report['overall']['trials_per_second']:.1f} trials/s ({report['processes']} processes).", "",
+             "| set | objects | n | accuracy [95 %] | kappa [95 %] | precision | recall | FleX success | sim success | "
+             "FleX self-agreement (ceiling) | tp | fp | fn | tn |", "|" + "---|" * 14]
+    for name, r in {**report["categories"], "**overall**": report["overall"]}.items():
+        fc = r["flex_consistency"]
+        lines.append(f"| {name} | {r['n_objects']} | {r['n']} | {r['accuracy']:.3f} {ci(r['accuracy_ci95'])} | "
+                     f"{r['kappa']:.3f} {ci(r['kappa_ci95'])} | {r['precision']:.3f} | {r['recall']:.3f} | "
+                     f"{r['flex_success_rate']:.3f} | {r['sim_success_rate']:.3f} | {fc['agreement']:.3f} ({fc['accuracy_ceiling']:.3f}) | "
+                     f"{r['tp']} | {r['fp']} | {r['fn']} | {r['tn']} |")
+    lines += ["", "| object | n | accuracy [95 %] | kappa [95 %] | precision | recall | FleX success | sim success |",
+              "|" + "---|" * 8]
+    for name, r in report["objects"].items():
+        lines.append(f"| {name} | {r['n']} | {r['accuracy']:.3f} {ci(r['accuracy_ci95'])} | {r['kappa']:.3f} {ci(r['kappa_ci95'])} | "
+                     f"{r['precision']:.3f} | {r['recall']:.3f} | {r['flex_success_rate']:.3f} | {r['sim_success_rate']:.3f} |")
+    lines += ["", "| opening after closing (ours) | grasps | FleX success | our success | agreement |", "|---|---|---|---|---|"]
+    for b, c in report["overall"]["width_bands"].items():
+        if c["n"]:
+            lines.append(f"| {b} | {c['n']} | {c['flex'] / c['n']:.2f} | {c['sim'] / c['n']:.2f} | {c['agree'] / c['n']:.3f} |")
+    lines += ["", "| our verdict | when FleX succeeds | when FleX fails |", "|---|---|---|"]
+    succ, fail = Counter(), Counter()
+    for r in report["objects"].values():
+        succ.update(r["sim_reasons_flex_success"])
+        fail.update(r["sim_reasons_flex_failure"])
+    for reason in sorted(set(succ) | set(fail), key=lambda k: -(succ[k] + fail[k])):
+        lines.append(f"| {reason} | {succ[reason]} | {fail[reason]} |")
+    return "\n".join(lines) + "\n"
 
 
 def _row(name: str, r: dict) -> str:
@@ -323,6 +382,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0, help="seed of the grasp subsets (with --n-per-object)")
     ap.add_argument("--params", default=str(REPO / "params.yaml"), help="params file whose sim: section is the base config")
     ap.add_argument("--out", default=None)
+    ap.add_argument("--md", default=None, help="also write the tables as Markdown here")
     ap.add_argument("--dump", default=None, help="folder for per-grasp verdicts (<object>.npz)")
     ap.add_argument("--set", nargs="*", default=[], help="SimConfig overrides key=value (YAML values)")
     args = ap.parse_args(argv)
@@ -358,6 +418,11 @@ def main(argv: list[str] | None = None) -> None:
     print(f"{report['overall']['trials_per_second']:.1f} trials/s")
     if args.out:
         write_json(report, args.out)
+    if args.md:
+        from fgcore.artifacts import atomic_path
+
+        with atomic_path(Path(args.md)) as tmp:
+            tmp.write_text(markdown(report))
 
 
 if __name__ == "__main__":

@@ -39,14 +39,16 @@ class SimConfig:
     """Maximum steps of the closing phase (stops early once the fingers have settled)."""
     penetration_tolerance: float = 0.002
     """A start pose whose hand penetrates the object by more than this (m) is "initial_collision"."""
-    shake_steps: int = 96
-    """Steps of the shaking phase (``protocol: shake``)."""
+    shake_steps: int = 48
+    """Steps of the shaking phase (``protocol: shake``). 48 (0.2 s, with ``shake_cycles`` 1: the
+    same frequencies as 96 steps and 2 cycles) agreed with FleX as well on the 31 tuning objects
+    (kappa 0.30 vs 0.32, 9,300 grasps, docs/sim.md) at 1.5x the speed."""
     shake_amplitude: float = 0.01
     """Peak translation of the shake along the approach axis and the gripper y axis (m)."""
     shake_angle: float = 0.2
     """Peak rotation of the shake about the gripper y axis (rad)."""
-    shake_cycles: float = 2.0
-    """Oscillation periods during the shake phase."""
+    shake_cycles: float = 1.0
+    """Oscillation periods (of the approach-axis motion) during the shake phase."""
     lift_height: float = 0.1
     """How far the hand lifts along +z of the object frame (``protocol: lift``) (m)."""
     lift_steps: int = 96
@@ -70,9 +72,10 @@ class SimConfig:
     """CoACD concavity threshold of the object's convex decomposition."""
     max_convex_hulls: int = 32
     """Upper bound on convex parts per object (CoACD ``max_convex_hull``)."""
-    hull_tolerance: float = 0.0
+    hull_tolerance: float = 0.0005
     """Each convex part is reduced to a subset of its vertices whose hull is within this distance
-    (m) of the part (``fgcore.sim.decompose.simplify_hull``; 0 keeps every vertex)."""
+    (m) of the part (``fgcore.sim.decompose.simplify_hull``; 0 keeps every vertex). 0.5 mm: a mug's
+    5,787 part vertices -> 548, 24 -> 13.5 ms a trial, same agreement with FleX (docs/sim.md)."""
 
     def validate(self) -> None:
         check(self.protocol in ("shake", "lift"), "protocol", "must be 'shake' or 'lift'")
