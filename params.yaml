@@ -85,6 +85,8 @@ sim:                        # the simulator's one parameter set (all fields: fgc
   shake_cycles: 1.0
   min_closed_width: 0.0005  # m; 1-2 mm rims are pinches, not "fully closed"
   hull_tolerance: 0.0005    # m; convex parts simplified within 0.5 mm (2x faster trials)
+  collision_margin: 0.006   # m; the object's contact surface grown by 6 mm (FleX-like near-contact starts)
+  penetration_tolerance: 0.007  # m, against the grown parts (about 1 mm into the parts)
 train_pose:                 # category-level 7-DoF pose estimator (fgcore/geometry/pose.py, docs/geometry.md)
   iterations: 3000          # ~65 s a category on 2 idle cores; 400 left the mug at 48 deg median
   batch_size: 32

@@ -37,8 +37,10 @@ class SimConfig:
     """Maximum closing speed of each finger (m/s)."""
     close_steps: int = 60
     """Maximum steps of the closing phase (stops early once the fingers have settled)."""
-    penetration_tolerance: float = 0.002
-    """A start pose whose hand penetrates the object by more than this (m) is "initial_collision"."""
+    penetration_tolerance: float = 0.007
+    """A start pose whose hand penetrates the object by more than this (m) is "initial_collision".
+    Measured against the parts grown by ``collision_margin``: 7 mm with the 6 mm margin is about
+    1 mm into the parts themselves (2 mm before the margin)."""
     shake_steps: int = 48
     """Steps of the shaking phase (``protocol: shake``). 48 (0.2 s, with ``shake_cycles`` 1: the
     same frequencies as 96 steps and 2 cycles) agreed with FleX as well on the 31 tuning objects
@@ -72,6 +74,12 @@ class SimConfig:
     """CoACD concavity threshold of the object's convex decomposition."""
     max_convex_hulls: int = 32
     """Upper bound on convex parts per object (CoACD ``max_convex_hull``)."""
+    collision_margin: float = 0.006
+    """Bullet collision margin of the object's convex parts (m): contacts act on the parts grown
+    by about it; 0 keeps Bullet's default (about 1 mm for these meshes). 6 mm: FleX drops grasps
+    whose open fingers start close to the object (success 0.33 under 1 mm of clearance, 0.94 over
+    2 cm, on the tuning objects) far more than Bullet did; with the object grown, such grasps start
+    in contact and are pushed while closing, as in FleX (tuning kappa 0.30 -> 0.34, docs/sim.md)."""
     hull_tolerance: float = 0.0005
     """Each convex part is reduced to a subset of its vertices whose hull is within this distance
     (m) of the part (``fgcore.sim.decompose.simplify_hull``; 0 keeps every vertex). 0.5 mm: a mug's
@@ -96,3 +104,4 @@ class SimConfig:
         check(0 < self.decomposition_threshold < 1, "decomposition_threshold", "must be in (0, 1)")
         check(self.max_convex_hulls >= 1, "max_convex_hulls", "must be >= 1")
         check(0 <= self.hull_tolerance <= 0.005, "hull_tolerance", "must be in [0, 0.005] m")
+        check(0 <= self.collision_margin <= 0.02, "collision_margin", "must be in [0, 0.02] m")

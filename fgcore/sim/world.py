@@ -116,6 +116,13 @@ class GraspSimulator:
         self._vis = p.createVisualShape(pybullet.GEOM_SPHERE, radius=1e-3)
         self._spec = obj
         self._urdf = str(hand_urdf(config.friction, config.spinning_friction))
+        if config.collision_margin > 0:
+            # the margin belongs to the (shared) collision shape: set it once, through a throwaway
+            # body, so every trial's body is created from the shape in the same state (setting it
+            # per body rebuilt the compound's AABB tree each time and widths changed with order)
+            tmp = p.createMultiBody(baseMass=obj.mass, baseCollisionShapeIndex=self._col, baseVisualShapeIndex=self._vis)
+            p.changeDynamics(tmp, -1, collisionMargin=config.collision_margin)
+            p.removeBody(tmp)
         self._build()
 
     def _build(self, hand: bool = True) -> None:

@@ -39,7 +39,7 @@ def test_centred_grasp_on_box_and_cylinder_succeeds(box, cylinder):
     side = grasp_pose(np.array([[-0.025, 0, 0.0]]), np.array([[0, 1.0, 0]]), np.array([[1.0, 0, 0]]), np.array([0.05]))
     res = run(cylinder, np.concatenate([top_grasp(0.05, width=0.05), side]))
     assert [r.reason for r in res] == ["success", "success"]
-    assert 0.035 < res[0].width < 0.06  # fingers stopped on the 5 cm cylinder
+    assert 0.035 < res[0].width < 0.055 + 2 * CFG.collision_margin  # fingers stopped on the 5 cm cylinder (grown by the margin)
 
 
 def test_lift_protocol_holds_centred_grasp(box):
@@ -170,7 +170,7 @@ def test_thin_wall_pinch_holds():
     grasps of one ACRONYM bowl)."""
     plate = trimesh.creation.box([0.0012, 0.06, 0.06])
     res = run(plate, top_grasp(0.03, width=0.0012, depth=0.02))
-    assert res[0].reason == "success" and res[0].width < 0.005
+    assert res[0].reason == "success" and res[0].width < 0.005 + 2 * CFG.collision_margin
     assert res[0].closing_motion < 0.01 and res[0].shaking_motion < 0.01  # held still, not chased
 
 
