@@ -130,7 +130,7 @@ def start_free(mesh, T_obj_gripper: np.ndarray, widths: np.ndarray | None = None
     """(N,) bool: the hand at each pose and start opening does not penetrate the simulator's object.
 
     The exact start test of ``GraspSimulator.trial`` (penetration of the hand into the convex
-    parts <= ``config.penetration_tolerance``), without simulating: ~1 ms a pose in this process.
+    parts, grown by ``config.collision_margin``, <= ``config.penetration_tolerance``), without simulating: ~1 ms a pose in this process.
     ``widths``: (N,) start widths as in ``run_trials`` (None: fully open). Invalid poses are False.
     ``simulator``: a ``GraspSimulator`` of this mesh and config to reuse (repeated calls); by
     default one is built and closed here.

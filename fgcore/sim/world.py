@@ -9,9 +9,12 @@ rebuilt after each simulated trial, ``GraspSimulator._fresh``; ``restoreState`` 
 caches behind), so a trial's verdict does not depend on which trials ran before it in the same
 process: results are identical however trials are batched or ordered.
 
+The object's convex parts collide grown by ``collision_margin`` (6 mm: fingers that start within
+a few millimetres of the object start in contact, as in FleX; docs/sim.md).
+
 Protocol (``SimConfig.protocol``):
-1. reject a start pose whose hand penetrates the object (``getClosestPoints``):
-   ``initial_collision``;
+1. reject a start pose whose hand penetrates the grown parts by more than
+   ``penetration_tolerance`` (``getClosestPoints``): ``initial_collision``;
 2. close with gravity off; neither finger touching: ``no_contact``; one finger or fully closed:
    ``slipped_closing``;
 3. "shake": translate +-``shake_amplitude`` along the approach and y axes and rotate
