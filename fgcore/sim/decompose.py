@@ -90,11 +90,27 @@ def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> N
         tmp.write_text("\n".join(lines) + "\n")
 
 
+def valid_parts_file(path: str | Path) -> bool:
+    """True if ``path`` reads as a decomposition OBJ: at least one part, every part with >= 4
+    finite vertices and >= 4 faces indexing them. A garbled cache entry made pybullet segfault."""
+    try:
+        parts = load_parts(path)
+    except (OSError, ValueError, IndexError, UnicodeDecodeError):
+        return False
+    return bool(parts) and all(
+        len(v) >= 4 and np.isfinite(v).all() and len(f) >= 4 and f.min() >= 0 and f.max() < len(v) for v, f in parts)
+
+
 def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0) -> Path:
-    """Path of the cached decomposition OBJ of ``mesh`` (computing it on a miss)."""
+    """Path of the cached decomposition OBJ of ``mesh`` (computing it on a miss or when the cached
+    file does not read as a decomposition, ``valid_parts_file``)."""
     key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed)
     path = cache_dir() / "decomp" / f"{key}.obj"
-    if not path.is_file():
+    cached = path.is_file()
+    if cached and not valid_parts_file(path):
+        log.warning("%s: corrupt cached decomposition, rebuilding it", path)
+        cached = False
+    if not cached:
         log.info("convex decomposition of a %d-face mesh (cached at %s)", len(mesh.faces), path)
         write_parts_obj(convex_parts(mesh, threshold, max_hulls, seed), path)
     return path
@@ -161,7 +177,7 @@ def simplified(path: str | Path, tolerance: float) -> Path:
     path = Path(path)
     key = hashlib.sha256(path.read_bytes() + repr(("simplify-v1", float(tolerance))).encode()).hexdigest()
     out = path.parent / f"{key}.obj"
-    if not out.is_file():
+    if not out.is_file() or not valid_parts_file(out):
         parts = []
         for v, _ in load_parts(path):
             hull = trimesh.Trimesh(simplify_hull(v, tolerance)).convex_hull

@@ -207,3 +207,20 @@ def test_simplified_hull_is_inside_and_within_tolerance():
     assert ConvexHull(sub).volume > 0.97 * ConvexHull(sphere.vertices).volume
     box = trimesh.creation.box([0.02, 0.03, 0.04])
     assert len(simplify_hull(box.vertices, 0.0005)) == 8  # a box is already minimal
+
+
+def test_corrupt_cached_decomposition_is_rebuilt(tmp_path, monkeypatch):
+    from fgcore.sim.decompose import decomposition, simplified, valid_parts_file
+
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path))
+    box = trimesh.creation.box([0.02, 0.03, 0.04])
+    path = decomposition(box)
+    assert valid_parts_file(path)
+    good = path.read_bytes()
+    for garbage in (b"\x00\xff garbage", b"o part_0\nv 1 2\nf 1 2 3\n", b""):
+        path.write_bytes(garbage)
+        assert not valid_parts_file(path)
+        assert decomposition(box) == path and path.read_bytes() == good  # rebuilt, same content
+    small = simplified(path, 0.0005)
+    small.write_bytes(b"v nan nan nan\n")
+    assert valid_parts_file(simplified(path, 0.0005))
