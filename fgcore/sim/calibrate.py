@@ -110,7 +110,8 @@ def select(objects: list[CalibrationObject], split: dict[str, list[str]], which:
     by_name = {o.name: o for o in objects}
     missing = [n for n in split[which] if n not in by_name]
     if missing:
-        raise FuncGraspError(f"calibration split: objects {missing} not found under the data roots")
+        more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        raise FuncGraspError(f"calibration split: objects {missing[:3]}{more} not found under the data roots")
     return [by_name[n] for n in split[which]]
 
 
@@ -389,6 +390,11 @@ def main(argv: list[str] | None = None) -> None:
     logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s %(message)s")
     try:
         objects = find_objects(args.roots)
+        if not objects:
+            raise FuncGraspError(f"--roots: no ACRONYM grasps/*.h5 under {', '.join(args.roots)}")
+        bad = [x for x in args.set if "=" not in x]
+        if bad:
+            raise FuncGraspError(f"--set: expected key=value, got {bad[0]!r}")
         if args.write_split:
             import yaml as _yaml
 
