@@ -80,6 +80,10 @@ class SimConfig:
     whose open fingers start close to the object (success 0.33 under 1 mm of clearance, 0.94 over
     2 cm, on the tuning objects) far more than Bullet did; with the object grown, such grasps start
     in contact and are pushed while closing, as in FleX (tuning kappa 0.30 -> 0.34, docs/sim.md)."""
+    contact_stiffness: float = 0.0
+    """Soft contact of the object (pybullet ``contactStiffness``, N/m; 0: Bullet's rigid contact)."""
+    contact_damping: float = 0.0
+    """Damping of the soft contact (pybullet ``contactDamping``; used with ``contact_stiffness``)."""
     hull_tolerance: float = 0.0005
     """Each convex part is reduced to a subset of its vertices whose hull is within this distance
     (m) of the part (``fgcore.sim.decompose.simplify_hull``; 0 keeps every vertex). 0.5 mm: a mug's

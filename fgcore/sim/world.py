@@ -144,6 +144,8 @@ class GraspSimulator:
             self.obj, -1, lateralFriction=config.friction, spinningFriction=config.spinning_friction,
             localInertiaDiagonal=list(obj.inertia), linearDamping=0.0, angularDamping=0.0,
         )
+        if config.contact_stiffness > 0:
+            p.changeDynamics(self.obj, -1, contactStiffness=config.contact_stiffness, contactDamping=config.contact_damping)
         if hand:
             self.hand = p.loadURDF(self._urdf, useFixedBase=False, flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
             for link in (-1, LEFT_FINGER, RIGHT_FINGER):
