@@ -84,6 +84,9 @@ class SimConfig:
     """Soft contact of the object (pybullet ``contactStiffness``, N/m; 0: Bullet's rigid contact)."""
     contact_damping: float = 0.0
     """Damping of the soft contact (pybullet ``contactDamping``; used with ``contact_stiffness``)."""
+    contact_erp: float = 0.0
+    """Error reduction of contacts (pybullet ``contactERP``: the share of a penetration removed
+    per step, as velocity for these multibodies); 0 keeps Bullet's default."""
     hull_tolerance: float = 0.0005
     """Each convex part is reduced to a subset of its vertices whose hull is within this distance
     (m) of the part (``fgcore.sim.decompose.simplify_hull``; 0 keeps every vertex). 0.5 mm: a mug's

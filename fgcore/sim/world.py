@@ -113,6 +113,8 @@ class GraspSimulator:
             numSolverIterations=config.solver_iterations,
             deterministicOverlappingPairs=1,
         )
+        if config.contact_erp > 0:
+            p.setPhysicsEngineParameter(contactERP=config.contact_erp)
         self._col = p.createCollisionShape(pybullet.GEOM_MESH, fileName=obj.decomposition)
         # a token visual shape: without one pybullet triangulates every convex part into a
         # visual mesh at each body creation (~30 ms for 31 parts, 2 ms with it); physics unchanged
