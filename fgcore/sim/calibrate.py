@@ -369,7 +369,7 @@ def main(argv: list[str] | None = None) -> None:
 
     import yaml
 
-    from fgcore.artifacts import write_json
+    from fgcore.artifacts import atomic_path, write_json
     from fgcore.config import from_dict, load_params
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -396,13 +396,9 @@ def main(argv: list[str] | None = None) -> None:
         if bad:
             raise FuncGraspError(f"--set: expected key=value, got {bad[0]!r}")
         if args.write_split:
-            import yaml as _yaml
-
-            from fgcore.artifacts import atomic_path
-
             with atomic_path(Path(args.split_file)) as tmp:
                 tmp.write_text("# fixed by fgcore.sim.calibrate.make_split (per category, sha256 of the name, first third = val)\n"
-                               + _yaml.safe_dump(make_split(objects), sort_keys=True))
+                               + yaml.safe_dump(make_split(objects), sort_keys=True))
             return
         split = load_split(args.split_file)
         chosen = select(objects, split, args.split)
@@ -425,8 +421,6 @@ def main(argv: list[str] | None = None) -> None:
     if args.out:
         write_json(report, args.out)
     if args.md:
-        from fgcore.artifacts import atomic_path
-
         with atomic_path(Path(args.md)) as tmp:
             tmp.write_text(markdown(report))
 
