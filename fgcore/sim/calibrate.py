@@ -263,16 +263,14 @@ def calibrate_object(obj: CalibrationObject, config: SimConfig, runner: TrialRun
     dt = time.perf_counter() - t0
     sim = np.array([r.success for r in results])
     ref = np.asarray(g.success[idx], bool)
+    per_grasp = {f: np.array([getattr(r, f) for r in results]) for f in ("reason", "width", "tip_margin", "closing_motion", "shaking_motion")}
     if dump is not None:  # per-grasp verdicts for analysis
         Path(dump).mkdir(parents=True, exist_ok=True)
-        np.savez(Path(dump) / f"{obj.name}.npz", index=idx, sim=sim, flex=ref, reason=np.array([r.reason for r in results]),
-                 width=np.array([r.width for r in results]), tip_margin=np.array([r.tip_margin for r in results]),
-                 closing_motion=np.array([r.closing_motion for r in results]),
-                 shaking_motion=np.array([r.shaking_motion for r in results]))
+        np.savez(Path(dump) / f"{obj.name}.npz", index=idx, sim=sim, flex=ref, **per_grasp)
     out = agreement(sim, ref)
     out["kappa_ci95"] = kappa_interval([(sim, ref)], seed=seed)
-    reasons = [r.reason for r in results]
-    out["width_bands"] = width_bands(np.array([r.width for r in results]), sim, ref)
+    reasons = per_grasp["reason"].tolist()
+    out["width_bands"] = width_bands(per_grasp["width"], sim, ref)
     out.update(
         category=obj.category, file=obj.path.name, seconds=dt, trials_per_second=len(idx) / dt,
         sim_reasons=dict(sorted(Counter(reasons).items())),

@@ -64,8 +64,8 @@ class SimConfig:
     edge (m, along the approach) counts as "slipped_closing"; 0 disables the test."""
     min_closed_width: float = 0.0005
     """Finger opening below which the gripper counts as fully closed (nothing held) (m). 0.5 mm:
-    ShapeNet rims are 1-2 mm thick, and at 2 mm 46 of 100 FleX-successful rim pinches of one
-    ACRONYM bowl were called "slipped_closing" (tuning-set bowl agreement 0.772 -> 0.813)."""
+    ShapeNet rims are 1-2 mm thick, and at 2 mm 46 of 100 grasps of one ACRONYM bowl (which FleX
+    holds 99 times in 100) were called "slipped_closing" (tuning-set bowl agreement 0.772 -> 0.813)."""
     max_object_speed: float = 5.0
     """Object speed above which the simulation counts as "unstable" (m/s)."""
     pre_open_margin: float = 0.01
@@ -77,8 +77,8 @@ class SimConfig:
     collision_margin: float = 0.006
     """Bullet collision margin of the object's convex parts (m): contacts act on the parts grown
     by about it; 0 keeps Bullet's default (about 1 mm for these meshes). 6 mm: FleX drops grasps
-    whose open fingers start close to the object (success 0.33 under 1 mm of clearance, 0.94 over
-    2 cm, on the tuning objects) far more than Bullet did; with the object grown, such grasps start
+    whose open fingers start close to the object (success 0.35 under 1 mm of clearance, 0.96 over
+    2 cm, on the tuning objects, benchmarks/results/sim_clearance.json) far more than Bullet did; with the object grown, such grasps start
     in contact and are pushed while closing, as in FleX (tuning kappa 0.30 -> 0.34, docs/sim.md)."""
     contact_stiffness: float = 0.0
     """Soft contact of the object (pybullet ``contactStiffness``, N/m; 0: Bullet's rigid contact)."""

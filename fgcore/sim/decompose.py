@@ -90,15 +90,27 @@ def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> N
         tmp.write_text("\n".join(lines) + "\n")
 
 
+_CHECKED: dict[tuple[str, int, int], bool] = {}
+"""``valid_parts_file`` verdicts of this process by (path, mtime_ns, size): each run_trials call
+looks its decomposition up again, and parsing a 10k-line OBJ every time is wasted I/O."""
+
+
 def valid_parts_file(path: str | Path) -> bool:
     """True if ``path`` reads as a decomposition OBJ: at least one part, every part with >= 4
     finite vertices and >= 4 faces indexing them. A garbled cache entry made pybullet segfault."""
     try:
-        parts = load_parts(path)
-    except (OSError, ValueError, IndexError, UnicodeDecodeError):
+        st = Path(path).stat()
+    except OSError:
         return False
-    return bool(parts) and all(
-        len(v) >= 4 and np.isfinite(v).all() and len(f) >= 4 and f.min() >= 0 and f.max() < len(v) for v, f in parts)
+    key = (str(path), st.st_mtime_ns, st.st_size)
+    if key not in _CHECKED:
+        try:
+            parts = load_parts(path)
+        except (OSError, ValueError, IndexError, UnicodeDecodeError):
+            parts = []
+        _CHECKED[key] = bool(parts) and all(
+            len(v) >= 4 and np.isfinite(v).all() and len(f) >= 4 and f.min() >= 0 and f.max() < len(v) for v, f in parts)
+    return _CHECKED[key]
 
 
 def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0) -> Path:

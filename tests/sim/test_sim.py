@@ -175,15 +175,14 @@ def test_thin_wall_pinch_holds():
 
 
 @pytest.mark.acronym
-def test_acronym_verdicts_independent_of_order_batching_and_workers():
-    from fgcore.sim.calibrate import find_objects
+def test_acronym_verdicts_independent_of_order_batching_and_workers(acronym_dir):
     from fgcore.acronym import load_acronym_mesh, read_acronym
 
-    objs = [o for o in find_objects() if o.name.startswith("Bowl_8bb057d1")]
-    if not objs:
-        pytest.skip("../shared/data/acronym absent")
-    g = read_acronym(objs[0].path)
-    mesh = load_acronym_mesh(objs[0].path)
+    h5 = next(acronym_dir.glob("grasps/Bowl_8bb057d1*.h5"), None)
+    if h5 is None:
+        pytest.skip("ACRONYM bowl 8bb057d1 absent")
+    g = read_acronym(h5)
+    mesh = load_acronym_mesh(h5)
     T = g.transforms[::33][:60]  # spread over the file: a mix of FleX outcomes
     key = lambda rs: [(r.reason, r.width) for r in rs]  # noqa: E731
     serial = key(run_trials(mesh, T, None, CFG, SerialRunner(), batch_size=60, progress=False))
