@@ -12,6 +12,7 @@ augment:
   augment: true           # TransGrasp taper/stretch variants
   size_ranges: {mug: [0.08, 0.13], bowl: [0.10, 0.25], bottle: [0.15, 0.35]}  # m: mug/bottle height, bowl diameter
   up_axes: {}             # real data up-axis overrides, e.g. {bottle: y, Mug_<id>: z}
+  remesh_resolution: 128  # open / multi-part real meshes are re-meshed watertight on this grid
   segments: 48
   contact_sheet_columns: 10
 render:
@@ -66,6 +67,9 @@ annotate_source:
     max_width: 0.075        # m
     depth_min: -0.012       # m, contact depth jitter along the approach (deeper)
     standoff: 0.004         # m, towards the fingertips
+    min_width: 0.002        # m, smallest contact distance
+    oversample: 4           # surface samples per wanted candidate and round
+    rolls: 8                # rolls tried per contact pair (first free of the coarse hand probes)
   open_start: true          # label fully open, as ACRONYM, the calibration, transfer's filter and evaluate
   processes: 2
   plot_grasps: 80
@@ -79,14 +83,28 @@ sim:                        # the simulator's one parameter set (all fields: fgc
   friction: 1.0
   spinning_friction: 0.1
   finger_force: 70.0        # N per finger
+  finger_speed: 0.2         # m/s, closing speed per finger
+  close_steps: 60           # most steps of the closing phase (stops early once settled)
   shake_amplitude: 0.01     # m
   shake_angle: 0.2          # rad
   shake_steps: 48           # 0.2 s, one period (docs/sim.md: calibration on 31 ACRONYM objects)
   shake_cycles: 1.0
+  lift_height: 0.1          # m (protocol: lift)
+  lift_steps: 96            # (protocol: lift)
+  gravity: 9.81             # m/s^2 (protocol: lift)
+  contact_distance: 0.003   # m, a finger touches the object below this distance
+  min_tip_margin: 0.0       # m, contacts closer to the fingertip edge fail (0 = off)
+  max_object_speed: 5.0     # m/s, faster is "unstable"
+  pre_open_margin: 0.01     # m, given-width starts open this much wider
+  decomposition_threshold: 0.05   # CoACD concavity threshold of the object
+  max_convex_hulls: 32      # most convex parts per object
   min_closed_width: 0.0005  # m; 1-2 mm rims are pinches, not "fully closed"
   hull_tolerance: 0.0005    # m; convex parts simplified within 0.5 mm (2x faster trials)
   collision_margin: 0.006   # m; the object's contact surface grown by 6 mm (FleX-like near-contact starts)
   penetration_tolerance: 0.007  # m, against the grown parts (about 1 mm into the parts)
+  contact_stiffness: 0.0    # N/m, soft contact (0 = Bullet's rigid contact; measured, off)
+  contact_damping: 0.0      # with contact_stiffness
+  contact_erp: 0.0          # contact error reduction (0 = Bullet's default; measured, off)
 train_pose:                 # category-level 7-DoF pose estimator (fgcore/geometry/pose.py, docs/geometry.md)
   iterations: 3000          # ~65 s a category on 2 idle cores; 400 left the mug at 48 deg median
   batch_size: 32
@@ -143,10 +161,25 @@ infer_geometry:             # per test view pose, mesh, confidence, metrics (fgc
 fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/nsgf.md); paper values unless noted
   geometry: completion_features   # completion-net features + true-mesh occupancy (default) | completion | mesh (zero features)
   holdout_fraction: 0.2     # label grasps withheld for the held-out metrics
-  model: {feature_dim: 16, trunk_layers: 8, trunk_hidden: 128, trunk_out: 128, head_layers: 4, head_hidden: 64, omega_0: 30.0}
+  model: {feature_dim: 16, trunk_layers: 8, trunk_hidden: 128, trunk_out: 128, head_layers: 4, head_hidden: 64, omega_0: 30.0, max_width: 0.08}
   targets: {n_surface: 20000, radius: 0.005, contact_margin: 0.003}
-  fit: {iterations: 200, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, rotation_loss: vector}
-  infer: {n_points: 5000}
+  fit: {iterations: 200, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, width_weight: 1.0, rotation_weight: 1.0, rotation_loss: vector, balance_validity: false}
+  infer:                    # dense inference (fgcore/nsgf/infer.py InferConfig)
+    n_points: 5000
+    width_step: 0.001       # m, width search scan step
+    width_bisect: 8
+    width_from_completion: true
+    pregrasp_margin: 0.01   # m, collision check at the width + margin
+    collision_spacing: 0.008  # m, gripper box point spacing
+    collision_level: 0.4    # occupancy above this collides
+    table_clearance: 0.0    # m
+    surface_points: 4096    # object points tested against the gripper boxes
+    penetration_tolerance: 0.002  # m
+  field_views: 1            # rendered views fused for the source's ShapeField
+  mesh_field_resolution: 64 # grid of the geometry: mesh field
+  sim_label_grasps: 100     # label grasps re-simulated for labels_sim_success
+  plot_grasps: 150
+  scene_grasps: 500
   sim_grasps: 300           # inferred grasps simulated per source (0 = all)
   sim_start_filter: true    # drop inferred grasps that start inside the simulator's object (exact start test, as the labeller)
   sim_open_start: true      # simulate fully open, as the labels, the transfer filter and evaluate
@@ -171,6 +204,9 @@ fit_primitives:             # DualSDF-style sphere auto-decoder per category (fg
   test_lr: 0.01
   n_near: 6000
   n_uniform: 3000
+  cube: 0.55                # half-size of the uniform sampling cube (normalised)
+  sigma_near: 0.005         # near-surface Gaussian offsets (normalised), half the near samples
+  sigma_far: 0.03           # the other half
   bandwidth: 0.06           # Mean Shift bandwidth (normalised) of the stored surface centres
   label_points: 4096        # labelled surface points per shape
   max_error: 0.03           # normalised near-surface |SDF error| above which a fit counts as diverged
@@ -197,12 +233,41 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   width_from_completion: true   # false = ablation A1 (coarse width)
   verify_top: 10            # the 10 best-ranked grasps simulated on the completed mesh; those that hold go first (0 = rank by confidence only)
   max_contact_shift: 0.02
-  fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, balance_validity: true}   # paper: 40 iterations; class-balanced validity BCE (few survivors)
+  filter_decomposition_threshold: 0.2   # CoACD threshold of the completed mesh in the filter (coarser: a new mesh each target)
+  filter_max_hulls: 8
+  filter_open_start: true   # filter trials start fully open (as the labels and evaluate)
+  fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, width_weight: 1.0, rotation_weight: 1.0, rotation_loss: vector, balance_validity: true}   # paper: 40 iterations; class-balanced validity BCE (few survivors)
   targets: {n_surface: 0, radius: 0.005, contact_margin: 0.003}   # label only the transferred contacts (see docs/evaluation.md)
-  infer: {n_points: 5000, pregrasp_margin: 0.08}   # collision check fully open, as the filter and evaluate start (open_start)
+  infer:                    # collision check fully open, as the filter and evaluate start (open_start)
+    n_points: 5000
+    width_step: 0.001
+    width_bisect: 8
+    width_from_completion: true
+    pregrasp_margin: 0.08
+    collision_spacing: 0.008
+    collision_level: 0.4
+    table_clearance: 0.0
+    surface_points: 4096
+    penetration_tolerance: 0.002
   baselines: true
 evaluate:                   # simulation on the true meshes (fgcore/evaluation)
   max_scored: 40            # grasps scored per object and method (uniform sample + the best); 0 = all
   methods: [funcgrasp, fixed_transfer, antipodal_cloud]
   modes: [executed, canonical]
   open_start: true          # gripper fully open at the start (the calibrated protocol); false = start at the predicted width
+predict:                    # `funcgrasp predict` (not a DVC stage; fgcore/predict.py PredictConfig)
+  segment:                  # table-top segmentation when no mask is given
+    plane_distance: 0.008   # m, RANSAC inlier distance of the table plane
+    min_height: 0.006       # m above the plane
+    max_height: 0.45
+    cluster_eps: 0.015      # m, DBSCAN neighbourhood
+    min_cluster_points: 30
+    min_mask_pixels: 150    # smaller masks are an error
+    voxel: 0.004            # m
+  min_points: 50            # fewest valid depth points in the mask
+  table_clearance: 0.0      # m, grasps closer to the observed table are dropped
+  check_table: true
+  mesh_faces: 4000          # completed mesh decimated to this many faces before transfer (0 = keep)
+  scene_grasps: 300
+  figure_grasps: 10
+  max_cloud_points: 60000

@@ -15,7 +15,7 @@ read) and also under ``grasps/qualities/funcgrasp/*`` with the failure reasons.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import numpy as np
 
@@ -82,6 +82,29 @@ def read_acronym(path: str | Path) -> AcronymGrasps:
     return AcronymGrasps(T, ok.astype(bool), str(mesh_file), scale, **extra)
 
 
+MIN_EXTENT = 0.005
+"""Smallest plausible object size (m, largest bounding-box side) after ``object/scale``."""
+MAX_EXTENT = 3.0
+"""Largest plausible object size (m): a graspable household object, not a building."""
+
+
+def mesh_path_under(root: str | Path, mesh_file: str, h5_path: str | Path) -> Path:
+    """``root / mesh_file`` for an h5's ``object/file``; an absolute path or one with ``..`` (it
+    could leave the data root) is a one-line ``FuncGraspError``."""
+    rel = PurePosixPath(str(mesh_file).replace("\\", "/"))
+    if not str(mesh_file) or rel.is_absolute() or ".." in rel.parts or Path(str(mesh_file)).is_absolute():
+        raise FuncGraspError(f"{h5_path}: object/file {mesh_file!r} must be a path inside the data root {root}")
+    return Path(root) / rel
+
+
+def check_metric_size(extents, h5_path: str | Path, scale: float) -> None:
+    """Refuse an ``object/scale`` that makes the mesh (bounding-box ``extents``, m) implausible."""
+    size = float(np.max(extents)) if len(extents) else 0.0
+    if not (MIN_EXTENT <= size <= MAX_EXTENT):
+        raise FuncGraspError(f"{h5_path}: object/scale {scale:g} makes the object {size:.3g} m across "
+                             f"(expected {MIN_EXTENT}-{MAX_EXTENT} m)")
+
+
 def load_acronym_grasps(h5_path: str | Path) -> tuple[np.ndarray, np.ndarray, str, float]:
     """(T (N, 4, 4), success (N,) bool, mesh_file, scale) of an ACRONYM h5 file."""
     g = read_acronym(h5_path)
@@ -99,11 +122,12 @@ def load_acronym_mesh(h5_path: str | Path, root: str | Path | None = None):
     h5_path = Path(h5_path)
     g = read_acronym(h5_path)
     root = Path(root) if root is not None else h5_path.resolve().parent.parent
-    mesh_path = root / g.mesh_file
+    mesh_path = mesh_path_under(root, g.mesh_file, h5_path)
     if not mesh_path.is_file():
         raise FuncGraspError(f"{h5_path}: object/file {g.mesh_file!r} not found under {root}")
     mesh = trimesh.load(mesh_path, force="mesh", process=True)
     mesh.apply_scale(g.scale)
+    check_metric_size(mesh.extents, h5_path, g.scale)
     return mesh
 
 

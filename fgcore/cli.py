@@ -3,7 +3,8 @@
 Every module ``stages/<name>.py`` that defines ``main`` becomes ``funcgrasp <name>`` (snake_case,
 the same name as its dvc.yaml stage, params.yaml section and ``artifacts/<name>/`` folder).
 Stage modules import heavy libraries inside ``main`` so ``funcgrasp --help`` stays fast.
-A ``FuncGraspError`` is printed as one line on stderr and exits with status 2.
+A ``FuncGraspError`` or an ``OSError`` (unreadable file, disk full) is printed as one line on
+stderr and exits with status 2.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import sys
 
 import typer
 
-from fgcore.errors import FuncGraspError
+from fgcore.errors import FuncGraspError, os_error_line
 
 app = typer.Typer(
     help="FuncGrasp: dense grasps on unseen objects from one annotated example. One command per DVC stage.",
@@ -39,6 +40,9 @@ def _guard(fn):
             return fn(*args, **kwargs)
         except FuncGraspError as exc:
             typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(code=2) from None
+        except OSError as exc:  # permission denied, disk full, ...: name the file, no traceback
+            typer.echo(f"error: {os_error_line(exc)}", err=True)
             raise typer.Exit(code=2) from None
 
     return wrapper

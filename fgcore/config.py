@@ -23,9 +23,12 @@ YAML list), dict (passed through), and nested dataclasses (from a YAML mapping).
 from __future__ import annotations
 
 import dataclasses
+import difflib
+import importlib
 import math
 import types
 import typing
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -36,6 +39,34 @@ from fgcore.errors import ConfigError
 T = TypeVar("T")
 
 CATEGORIES = ("mug", "bowl", "bottle")
+
+SECTIONS: dict[str, str] = {
+    "base": "fgcore.config:BaseConfig",
+    "augment": "fgcore.dataset.config:AugmentConfig",
+    "render": "fgcore.render.config:RenderConfig",
+    "annotate_source": "fgcore.labelling.source:AnnotateSourceConfig",
+    "sim": "fgcore.sim.config:SimConfig",
+    "train_pose": "fgcore.geometry.config:TrainPoseConfig",
+    "train_completion": "fgcore.geometry.config:TrainCompletionConfig",
+    "infer_geometry": "fgcore.geometry.config:InferGeometryConfig",
+    "fit_source": "fgcore.nsgf.source:FitSourceConfig",
+    "fit_primitives": "fgcore.primitives.config:FitPrimitivesConfig",
+    "train_segmentation": "fgcore.primitives.config:TrainSegmentationConfig",
+    "transfer": "fgcore.transfer.pipeline:TransferConfig",
+    "evaluate": "fgcore.evaluation.run:EvaluateConfig",
+    "predict": "fgcore.predict:PredictConfig",
+}
+"""Every params.yaml section and the config class that owns it (``module:Class``, imported lazily
+by ``section_class``: some owners import torch). A section not named here is an error in
+``load_params``; ``tests/test_config.py`` checks that each class's defaults equal params.yaml."""
+
+
+def section_class(section: str) -> type:
+    """The config class of a params.yaml ``section`` (see ``SECTIONS``)."""
+    if section not in SECTIONS:
+        raise ConfigError(f"{section}: unknown params section (known: {', '.join(SECTIONS)})")
+    module, name = SECTIONS[section].split(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def check(ok: bool, key: str, why: str) -> None:
@@ -60,20 +91,31 @@ class BaseConfig:
         check(len(self.categories) >= 1, "categories", "must name at least one category")
         for c in self.categories:
             check(c in CATEGORIES, "categories", f"unknown category {c!r} (known: {', '.join(CATEGORIES)})")
+        dup = sorted({c for c in self.categories if self.categories.count(c) > 1})
+        check(not dup, "categories", f"{dup[0] if dup else ''!r} is listed twice")
 
 
-def _coerce(value: Any, tp: Any, key: str) -> Any:
+def _field_default(f: dataclasses.Field) -> Any:
+    """The default value of a dataclass field (``None`` if it has none)."""
+    if f.default is not dataclasses.MISSING:
+        return f.default
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return None
+
+
+def _coerce(value: Any, tp: Any, key: str, default: Any = None) -> Any:
     origin = typing.get_origin(tp)
     args = typing.get_args(tp)
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
         inner = [a for a in args if a is not type(None)]
-        return _coerce(value, inner[0], key)
+        return _coerce(value, inner[0], key, default)
     if dataclasses.is_dataclass(tp):
-        if not isinstance(value, dict):
+        if not isinstance(value, Mapping):
             raise ConfigError(f"{key}: expected a mapping, got {type(value).__name__}")
-        return from_dict(tp, value, key)
+        return from_dict(tp, value, key, base=default if isinstance(default, tp) else None)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{key}: expected a list, got {type(value).__name__}")
@@ -106,24 +148,36 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     return value
 
 
-def from_dict(cls: type[T], data: dict[str, Any] | None, section: str) -> T:
+def from_dict(cls: type[T], data: Mapping[str, Any] | None, section: str, base: T | None = None) -> T:
     """Build the frozen dataclass ``cls`` from a mapping, naming ``section.key`` in errors.
 
-    Unknown keys and ill-typed values raise ``ConfigError``; missing keys take the defaults;
+    Unknown keys, non-string keys, a section that is not a mapping and ill-typed values raise
+    ``ConfigError``; missing keys take the defaults: those of ``base`` if given, else the field
+    defaults. A nested section given in part keeps its parent's default for the rest
+    (``transfer.fit: {lr: 2e-4}`` keeps ``TransferConfig``'s ``fit.balance_validity``).
     ``cls.validate()`` (if defined) runs last and its ``ConfigError`` key is prefixed.
     """
-    data = dict(data or {})
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{section}: expected a mapping, got {type(data).__name__} {data!r:.40}")
+    odd = [k for k in data if not isinstance(k, str)]
+    if odd:
+        raise ConfigError(f"{section}: keys must be strings, got {odd[0]!r}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ConfigError(f"{section}.{unknown[0]}: unknown key (known: {', '.join(fields)})")
+        close = difflib.get_close_matches(unknown[0], fields, n=1)
+        hint = f"did you mean {close[0]!r}?" if close else f"known: {', '.join(fields)}"
+        raise ConfigError(f"{section}.{unknown[0]}: unknown key ({hint})")
     kwargs = {}
-    for name in fields:
+    for name, f in fields.items():
         if name in data:
-            kwargs[name] = _coerce(data[name], hints[name], f"{section}.{name}")
+            default = getattr(base, name) if base is not None else _field_default(f)
+            kwargs[name] = _coerce(data[name], hints[name], f"{section}.{name}", default)
     try:
-        obj = cls(**kwargs)
+        obj = dataclasses.replace(base, **kwargs) if base is not None else cls(**kwargs)
     except TypeError as exc:  # a required field without default
         raise ConfigError(f"{section}: {exc}") from None
     validate = getattr(obj, "validate", None)
@@ -135,25 +189,51 @@ def from_dict(cls: type[T], data: dict[str, Any] | None, section: str) -> T:
     return obj
 
 
-def load_params(path: str | Path = "params.yaml") -> dict[str, Any]:
-    """Read params.yaml as a dict; a missing or malformed file is a one-line ``ConfigError``."""
+def read_yaml(path: str | Path, what: str = "params file") -> Any:
+    """Parse a YAML file; missing, unreadable, binary or malformed is a one-line ``ConfigError``."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"{path}: params file not found")
+        raise ConfigError(f"{path}: {what} not found" + (" (it is a folder)" if path.is_dir() else ""))
     try:
-        data = yaml.safe_load(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except PermissionError:
+        raise ConfigError(f"{path}: {what} not readable (permission denied)") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: {what} is not UTF-8 text") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: {what} not readable ({exc.strerror or type(exc).__name__})") from None
+    try:
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark is not None else ""
         raise ConfigError(f"{path}: not valid YAML{where}") from None
+
+
+def check_sections(data: Mapping[Any, Any], source: str, extra: tuple[str, ...] = ()) -> None:
+    """Every top-level key of a params mapping is a string naming a known section (or ``extra``)."""
+    for key in data:
+        if not isinstance(key, str):
+            raise ConfigError(f"{source}: section names must be strings, got {key!r}")
+        if key not in SECTIONS and key not in extra:
+            close = difflib.get_close_matches(key, list(SECTIONS), n=1)
+            hint = f"did you mean {close[0]!r}?" if close else f"known: {', '.join(SECTIONS)}"
+            raise ConfigError(f"{source}: unknown section {key!r} ({hint})")
+
+
+def load_params(path: str | Path = "params.yaml", extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Read params.yaml as a dict of sections; a missing, unreadable or malformed file, or an
+    unknown section (not in ``SECTIONS`` or ``extra``), is a one-line ``ConfigError``."""
+    data = read_yaml(path)
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping of sections at the top level")
+    check_sections(data, str(path), extra)
     return data
 
 
 def load_stage(path: str | Path, section: str, cls: type[T]) -> tuple[BaseConfig, T]:
     """Load ``base`` and the stage's own ``section`` from params.yaml as typed configs."""
-    params = load_params(path)
+    params = load_params(path, extra=(section,))
     base = from_dict(BaseConfig, params.get("base"), "base")
     if section not in params:
         raise ConfigError(f"{path}: missing section {section!r}")

@@ -20,3 +20,14 @@ class ConfigError(FuncGraspError):
 
 class ArtifactError(FuncGraspError):
     """An artifact file is missing, unreadable or has the wrong schema."""
+
+
+def os_error_line(exc: OSError) -> str:
+    """One line for an ``OSError``: the file it names (if any) and the reason (``strerror``)."""
+    import errno
+
+    why = exc.strerror or type(exc).__name__
+    if exc.errno == errno.ENOSPC:
+        why = "no space left on device (nothing partial is kept; free space and rerun)"
+    line = why if exc.filename is None else f"{exc.filename}: {why}"
+    return " ".join(line.split())

@@ -30,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -707,15 +708,29 @@ def write_scene(path: str | Path, result: PredictResult, cfg: PredictConfig) -> 
     return sw.close()
 
 
+def check_out_dir(out_dir: str | Path) -> Path:
+    """``out_dir`` if ``write_outputs`` may replace it: new, empty, or an earlier predict output in
+    a writable folder; else a one-line ``FuncGraspError`` (checked before any computation)."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and (not out_dir.is_dir() or (any(out_dir.iterdir()) and not (out_dir / "summary.json").is_file())):
+        raise FuncGraspError(f"{out_dir}: exists and is not an earlier predict output; choose a new or empty --out folder")
+    parent = out_dir.absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise FuncGraspError(f"{out_dir}: cannot be created ({parent} is not a folder)")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise FuncGraspError(f"{out_dir}: cannot be written (no write permission in {parent})")
+    return out_dir
+
+
 def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig) -> dict:
     """Write grasps.parquet, scene.mcap, best.png, summary.json (byte-identical for the same
     inputs) and timings.json into ``out_dir`` (replaced atomically as a whole) -> the summary dict."""
     from fgcore.artifacts import atomic_dir, write_json
     from fgcore.grasps import write_grasps
 
-    out_dir = Path(out_dir)
-    if out_dir.exists() and (not out_dir.is_dir() or (any(out_dir.iterdir()) and not (out_dir / "summary.json").is_file())):
-        raise FuncGraspError(f"{out_dir}: exists and is not an earlier predict output; choose a new or empty --out folder")
+    out_dir = check_out_dir(out_dir)
     s = summary(result)
     with atomic_dir(out_dir) as tmp:
         write_grasps(result.grasps, tmp / "grasps.parquet")

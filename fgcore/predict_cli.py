@@ -39,9 +39,10 @@ def main(
     from fgcore.config import rng as make_rng
     from fgcore.config import require_category
     from fgcore.errors import FuncGraspError
-    from fgcore.predict import Bundle, Observation, format_summary, load_settings, predict, write_outputs
+    from fgcore.predict import Bundle, Observation, check_out_dir, format_summary, load_settings, predict, write_outputs
 
     require_category(category)
+    check_out_dir(out)
     if view_index < 0:
         raise FuncGraspError(f"--view-index: must be >= 0, got {view_index}")
     if params and not Path(params).is_file():

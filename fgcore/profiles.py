@@ -12,6 +12,7 @@ from pathlib import Path
 
 import yaml
 
+from fgcore.config import check_sections, load_params, read_yaml
 from fgcore.errors import ConfigError
 
 
@@ -30,7 +31,11 @@ def merged(profile: str, root: str | Path = ".") -> dict:
     if not path.is_file():
         known = sorted(p.stem for p in (root / "params").glob("*.yaml"))
         raise ConfigError(f"{path}: unknown profile {profile!r} (known: {', '.join(known)})")
-    return deep_merge(yaml.safe_load((root / "params.yaml").read_text()), yaml.safe_load(path.read_text()) or {})
+    over = read_yaml(path, "profile") or {}
+    if not isinstance(over, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections at the top level")
+    check_sections(over, str(path))
+    return deep_merge(load_params(root / "params.yaml"), over)
 
 
 def main(argv: list[str]) -> int:

@@ -64,3 +64,28 @@ def test_real_acronym_files(acronym_dir):
         centres = T[ok, :3, 3] + 0.1034 * T[ok, :3, 2]
         lo, hi = mesh.bounds
         assert np.mean(((centres > lo - 0.01) & (centres < hi + 0.01)).all(axis=1)) > 0.95
+
+
+@pytest.mark.parametrize(
+    "mesh_file, scale, match",
+    [
+        ("/etc/passwd", 1.0, r"object/file '/etc/passwd' must be a path inside the data root"),
+        ("../../outside/mesh.obj", 1.0, r"must be a path inside the data root"),
+        ("meshes/../../x.obj", 1.0, r"must be a path inside the data root"),
+        ("meshes/box.obj", 80000.0, r"object/scale 80000 makes the object 8e\+03 m across"),
+        ("meshes/box.obj", 1e-5, r"object/scale 1e-05 makes the object 1e-06 m across"),
+    ],
+)
+def test_hostile_object_file_and_scale_are_refused(tmp_path, mesh_file, scale, match):
+    import trimesh
+
+    from fgcore.dataset.loaders import load_acronym
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box((0.1, 0.1, 0.1)).export(tmp_path / "meshes" / "box.obj")
+    (tmp_path / "grasps").mkdir()
+    h5 = tmp_path / "grasps" / "Mug_abc_0.1.h5"
+    write_acronym_h5(h5, _poses(2), np.array([1, 0], dtype=bool), mesh_file=mesh_file, scale=scale)
+    for load in (load_acronym_mesh, load_acronym):
+        with pytest.raises(FuncGraspError, match=match):
+            load(h5, tmp_path)

@@ -79,3 +79,44 @@ def test_json_round_trip(tmp_path):
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(ArtifactError, match="not valid JSON"):
         read_json(tmp_path / "bad.json")
+
+
+def test_outputs_respect_the_umask(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        with atomic_path(tmp_path / "f.txt") as tmp:
+            tmp.write_text("x")
+        with atomic_dir(tmp_path / "d") as d:
+            (d / "a").write_text("1")
+        os.umask(0o077)
+        write_json({"a": 1}, tmp_path / "private.json")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "f.txt").stat().st_mode) == 0o644
+    assert stat.S_IMODE((tmp_path / "d").stat().st_mode) == 0o755
+    assert stat.S_IMODE((tmp_path / "private.json").stat().st_mode) == 0o600
+
+
+def test_stale_temporaries_of_dead_writers_are_removed(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from fgcore.artifacts import clean_stale_temporaries
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_pid = int(dead.stdout)
+    (tmp_path / f".stage.{dead_pid}.abc123.tmp").mkdir()  # a killed writer's folder
+    (tmp_path / ".stage.k3j_x9q2.tmp").mkdir()  # an older version's (no pid)
+    (tmp_path / f".stage.{os.getppid()}.live.tmp").mkdir()  # a live writer's: kept
+    (tmp_path / f".stage.other.{dead_pid}.abc.tmp").mkdir()  # another output's (stage.other): kept
+    (tmp_path / ".stage.old").mkdir()
+    removed = clean_stale_temporaries(tmp_path / "stage")
+    assert sorted(p.name for p in removed) == sorted([f".stage.{dead_pid}.abc123.tmp", ".stage.k3j_x9q2.tmp"])
+    with atomic_dir(tmp_path / "stage") as d:
+        (d / "a").write_text("1")
+    left = sorted(p.name for p in tmp_path.iterdir())
+    assert left == sorted(["stage", ".stage.old", f".stage.{os.getppid()}.live.tmp", f".stage.other.{dead_pid}.abc.tmp"])

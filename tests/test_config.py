@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import pytest
 
-from fgcore.config import BaseConfig, check, from_dict, load_params, load_stage, rng, stage_seed
+from fgcore.config import SECTIONS, BaseConfig, check, from_dict, load_params, load_stage, rng, section_class, stage_seed
 from fgcore.errors import ConfigError
 
 
@@ -83,3 +84,94 @@ def test_seeds_are_stable_and_distinct():
     assert stage_seed(base, "a", 1) == stage_seed(BaseConfig(seed=1), "a", 1)
     assert stage_seed(base, "a", 1) != stage_seed(base, "a", 2) != stage_seed(base, "b", 1)
     assert rng(base, "a").random() == rng(base, "a").random()
+
+
+# ---- one source of defaults: the code's config classes and params.yaml agree -------------------
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
+
+
+def _missing_fields(obj, data, key: str) -> list[str]:
+    """Dotted names of the fields of the config ``obj`` that ``data`` (a params mapping) lacks."""
+    out = []
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if not isinstance(data, dict) or f.name not in data:
+            out.append(f"{key}.{f.name}")
+        elif dataclasses.is_dataclass(value):
+            out += _missing_fields(value, data[f.name], f"{key}.{f.name}")
+    return out
+
+
+def test_params_yaml_names_every_section_and_nothing_else():
+    params = load_params(ROOT / "params.yaml")
+    assert list(params) == list(SECTIONS)
+
+
+@pytest.mark.parametrize("section", list(SECTIONS))
+def test_code_defaults_equal_params_yaml(section):
+    """Each config class's defaults are the embedded default profile, field for field: params.yaml
+    spells every setting (none lives only in code) with the value the code would use."""
+    cls = section_class(section)
+    data = load_params(ROOT / "params.yaml")[section]
+    assert _missing_fields(cls(), data, section) == []
+    loaded = from_dict(cls, data, section)
+    diffs = [f.name for f in dataclasses.fields(cls) if getattr(loaded, f.name) != getattr(cls(), f.name)]
+    assert diffs == [], f"{section}: params.yaml and the code's defaults disagree on {diffs}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Parent:
+    inner: Inner = Inner(k=5.0)
+    other: Inner = dataclasses.field(default_factory=lambda: Inner(k=7.0))
+
+
+def test_partial_nested_section_keeps_the_parents_defaults():
+    cfg = from_dict(Parent, {"inner": {}, "other": {}}, "p")
+    assert cfg == Parent()
+    from fgcore.transfer.pipeline import TransferConfig
+
+    fit = from_dict(TransferConfig, {"fit": {"lr": 2e-4}}, "transfer").fit
+    assert fit.balance_validity is True and fit.iterations == 40 and fit.lr == 2e-4
+    assert from_dict(TransferConfig, {"infer": {"n_points": 10}}, "transfer").infer.pregrasp_margin == 0.08
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("augment: 5\n", r"^augment: expected a mapping, got int"),
+        ("base: [mug]\n", r"^base: expected a mapping, got list"),
+        ("base: {1: 2}\n", r"^base: keys must be strings, got 1"),
+        ("base: {seed: 1}\n3: {}\n", r"section names must be strings, got 3"),
+        ("predikt: {}\n", r"unknown section 'predikt' \(did you mean 'predict'\?\)"),
+        ("base: {categories: [mug, mug]}\n", r"^base.categories: 'mug' is listed twice"),
+        ("base: {sead: 1}\n", r"^base.sead: unknown key \(did you mean 'seed'\?\)"),
+    ],
+)
+def test_bad_sections_are_one_line_errors(tmp_path, text, match):
+    p = tmp_path / "params.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match) as exc:
+        params = load_params(p)
+        from_dict(BaseConfig, params.get("base"), "base")
+        from_dict(section_class("augment"), params.get("augment"), "augment")
+    assert "\n" not in str(exc.value)
+
+
+def test_binary_and_unreadable_params_files(tmp_path):
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(256)))
+    with pytest.raises(ConfigError, match=r"binary.yaml: params file is not UTF-8 text"):
+        load_params(binary)
+    with pytest.raises(ConfigError, match=r"params file not found \(it is a folder\)"):
+        load_params(tmp_path)
+    locked = tmp_path / "locked.yaml"
+    locked.write_text("base: {}\n")
+    locked.chmod(0)
+    try:
+        if os.access(locked, os.R_OK):
+            pytest.skip("running as a user who can read any file (root)")
+        with pytest.raises(ConfigError, match=r"locked.yaml: params file not readable \(permission denied\)"):
+            load_params(locked)
+    finally:
+        locked.chmod(0o600)

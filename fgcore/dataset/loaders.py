@@ -21,6 +21,7 @@ from typing import Iterator, Mapping, Sequence
 import numpy as np
 import trimesh
 
+from fgcore.acronym import check_metric_size, mesh_path_under
 from fgcore.errors import FuncGraspError
 
 SHAPENET_SYNSETS = {"mug": "03797390", "bowl": "02880940", "bottle": "02876657"}
@@ -146,12 +147,14 @@ def load_acronym(h5_path: str | Path, root: str | Path | None = None,
     root = Path(root) if root is not None else h5_path.parent.parent
     category = acronym_category(h5_path)
     mesh_file, scale = read_acronym_object(h5_path)
-    mesh = read_mesh_file(root / mesh_file)
+    mesh_path = mesh_path_under(root, mesh_file, h5_path)
+    mesh = read_mesh_file(mesh_path)
     mesh = trimesh.Trimesh(np.asarray(mesh.vertices, dtype=np.float64) * scale, np.asarray(mesh.faces), process=False)
+    check_metric_size(mesh.extents, h5_path, scale)
     parts = h5_path.stem.split("_")
     model_id = parts[1] if len(parts) >= 3 else h5_path.stem
     up = resolve_up(category, f"{parts[0]}_{model_id}", up_overrides or {}, ACRONYM_UP[category])
-    return SourceMesh(h5_path.stem, category, "acronym", model_id, mesh, up, root / mesh_file)
+    return SourceMesh(h5_path.stem, category, "acronym", model_id, mesh, up, mesh_path)
 
 
 def iter_acronym(root: str | Path, categories: Sequence[str], limit: Mapping[str, int] | None = None,

@@ -33,7 +33,7 @@ MODES = ("executed", "canonical")
 class EvaluateConfig:
     """The ``evaluate`` section of params.yaml."""
 
-    max_scored: int = 60
+    max_scored: int = 40
     """Grasps scored per object and method: a seeded uniform sample (always with the best one);
     0 scores them all (the paper profile)."""
     methods: tuple[str, ...] = ("funcgrasp", "fixed_transfer", "antipodal_cloud")

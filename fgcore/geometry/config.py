@@ -34,7 +34,7 @@ class SynthViewsConfig:
 class TrainPoseConfig:
     """Category-level pose estimator training (``fgcore.geometry.pose``)."""
 
-    iterations: int = 400
+    iterations: int = 3000
     """Adam iterations."""
     batch_size: int = 32
     """Views per batch."""
@@ -74,7 +74,7 @@ class TrainCompletionConfig:
     """TSDF truncation (voxels)."""
     channels: int = 8
     """Base channels of the 3D U-Net."""
-    iterations: int = 100
+    iterations: int = 1500
     """Adam iterations."""
     batch_size: int = 6
     """Volumes per batch."""

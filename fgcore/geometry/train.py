@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from fgcore.artifacts import write_json
+from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
 from fgcore.config import BaseConfig, stage_seed
 from fgcore.errors import ArtifactError
 from fgcore.geometry import completion as comp
@@ -29,40 +30,35 @@ log = logging.getLogger(__name__)
 
 def save_model(path: Path, model: torch.nn.Module, kind: str, category: str, arch: dict, cfg) -> None:
     """Write a model ``.pt`` (state dict + the config it was built from), atomically."""
-    from fgcore.artifacts import atomic_path
-
-    with atomic_path(path) as tmp:
-        torch.save({"kind": kind, "category": category, "arch": arch, "config": dataclasses.asdict(cfg),
-                    "state_dict": model.state_dict()}, tmp)
+    save_checkpoint(path, {"kind": kind, "category": category, "arch": arch, "config": dataclasses.asdict(cfg),
+                           "state_dict": model.state_dict()})
 
 
 def _load(path, kind: str) -> dict:
-    path = Path(path)
-    if not path.is_file():
-        raise ArtifactError(f"{path}: model not found")
+    stage = {"pose": "train_pose", "completion": "train_completion"}[kind]
+    return load_checkpoint(path, f"{kind} model", f"dvc repro {stage}", ("arch", "config", "state_dict"),
+                           accept=lambda b: b.get("kind") == kind)
+
+
+def _build(cls, blob: dict, path, kind: str):
+    made_by = f"dvc repro {'train_pose' if kind == 'pose' else 'train_completion'}"
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # torch raises many types for corrupt files
-        raise ArtifactError(f"{path}: not a readable model file ({type(exc).__name__})") from None
-    if not isinstance(blob, dict) or blob.get("kind") != kind:
-        raise ArtifactError(f"{path}: not a {kind} model")
-    return blob
+        model = cls(**blob["arch"])
+    except (TypeError, ValueError) as exc:
+        raise ArtifactError(f"{path}: {kind} model has a bad 'arch' ({exc}); rebuild it with `{made_by}`") from None
+    return restore(model, blob["state_dict"], path, f"{kind} model", made_by).eval()
 
 
 def load_pose_model(path) -> tuple[gpose.PoseNet, dict]:
     """(PoseNet in eval mode, its saved dict) from a train_pose ``model.pt``."""
     blob = _load(path, "pose")
-    model = gpose.PoseNet(**blob["arch"])
-    model.load_state_dict(blob["state_dict"])
-    return model.eval(), blob
+    return _build(gpose.PoseNet, blob, path, "pose"), blob
 
 
 def load_completion_model(path) -> tuple[comp.CompletionNet, dict]:
     """(CompletionNet in eval mode, its saved dict) from a train_completion ``model.pt``."""
     blob = _load(path, "completion")
-    model = comp.CompletionNet(**blob["arch"])
-    model.load_state_dict(blob["state_dict"])
-    return model.eval(), blob
+    return _build(comp.CompletionNet, blob, path, "completion"), blob
 
 
 def _live(out_dir: Path):

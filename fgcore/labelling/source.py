@@ -31,6 +31,14 @@ from fgcore.sim.config import SimConfig
 log = logging.getLogger(__name__)
 
 
+TRANSGRASP_SOURCES = {
+    "mug": "../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5",
+    "bowl": "../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5",
+    "bottle": "../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5",
+}
+"""The ACRONYM files of TransGrasp's three source objects (paper Sec. IV), relative to the root."""
+
+
 @dataclass(frozen=True)
 class AnnotateSourceConfig:
     """params.yaml ``annotate_source``."""
@@ -41,8 +49,9 @@ class AnnotateSourceConfig:
     """Antipodal candidates labelled per source object (procedural mode)."""
     labels: str = "flex"
     """acronym mode: "flex" keeps ACRONYM's labels, "sim" re-labels with our simulator."""
-    acronym_files: dict = field(default_factory=dict)
-    """acronym mode: {category: path of the ACRONYM h5}, relative to the repository root."""
+    acronym_files: dict = field(default_factory=lambda: dict(TRANSGRASP_SOURCES))
+    """acronym mode: {category: path of the ACRONYM h5}, relative to the repository root
+    (default: the TransGrasp source objects in ``../shared/data/acronym``)."""
     up_axes: dict = field(default_factory=lambda: {"mug": "z", "bowl": "z", "bottle": "y"})
     """acronym mode: {category: the mesh axis that points up}."""
     front_axes: dict = field(default_factory=lambda: {"mug": "auto"})
@@ -54,7 +63,7 @@ class AnnotateSourceConfig:
     the transfer filter and ``evaluate.open_start``); False: at the contact distance + margin."""
     processes: int = 2
     """Simulator worker processes."""
-    plot_grasps: int = 200
+    plot_grasps: int = 80
     """Grasps drawn in grasps.png."""
     scene_grasps: int = 500
     """Grasps written to grasps.mcap."""

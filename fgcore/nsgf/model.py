@@ -20,8 +20,8 @@ from typing import Any, NamedTuple
 import torch
 from torch import nn
 
+from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
 from fgcore.config import check
-from fgcore.errors import ArtifactError
 from fgcore.nsgf.siren import OMEGA_0, siren_mlp
 
 FORMAT = "funcgrasp.nsgf/v1"
@@ -133,42 +133,25 @@ def build_model(cfg: NSGFConfig, seed: int) -> NSGF:
 
 def save_nsgf(model: NSGF, path: str | Path, meta: dict[str, Any] | None = None) -> None:
     """Write ``{format, config, state_dict, meta}`` atomically as a ``.pt`` file."""
-    from fgcore.artifacts import atomic_path
-
     blob = {
         "format": FORMAT,
         "config": dataclasses.asdict(model.cfg),
         "state_dict": {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()},
         "meta": dict(meta or {}),
     }
-    import io
-
-    buf = io.BytesIO()  # not the temporary file: torch names the archive after its file
-    torch.save(blob, buf)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(buf.getvalue())
+    save_checkpoint(path, blob)
 
 
 def load_nsgf(path: str | Path) -> tuple[NSGF, dict[str, Any]]:
     """Read a ``.pt`` written by ``save_nsgf`` -> (model in eval mode, meta)."""
     from fgcore.config import from_dict
 
-    path = Path(path)
-    if not path.is_file():
-        raise ArtifactError(f"{path}: NSGF weights not found")
-    try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise ArtifactError(f"{path}: not a readable .pt file ({type(exc).__name__})") from None
-    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise ArtifactError(f"{path}: not an NSGF file (format {blob.get('format') if isinstance(blob, dict) else None!r}, expected {FORMAT!r})")
+    made_by = "dvc repro fit_source"
+    blob = load_checkpoint(path, "NSGF", made_by, ("config", "state_dict"), accept=lambda b: b.get("format") == FORMAT)
     cfg = from_dict(NSGFConfig, blob["config"], f"{path}:config")
-    model = NSGF(cfg)
-    try:
-        model.load_state_dict(blob["state_dict"])
-    except RuntimeError:
-        raise ArtifactError(f"{path}: state dict does not match its config") from None
-    return model.eval(), dict(blob.get("meta", {}))
+    model = restore(NSGF(cfg), blob["state_dict"], path, "NSGF", made_by)
+    meta = blob.get("meta", {})
+    return model.eval(), dict(meta) if isinstance(meta, dict) else {}
 
 
 def orient_inward(out: NSGFOutput, normals: torch.Tensor) -> NSGFOutput:

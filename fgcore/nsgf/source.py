@@ -74,7 +74,7 @@ class FitSourceConfig:
     """Grasps drawn in field.png."""
     scene_grasps: int = 500
     """Grasps in field.mcap."""
-    torch_threads: int = 0
+    torch_threads: int = 1
     """torch threads for fitting / inference (0: base.threads). On a shared, loaded machine one
     thread is several times faster than two for these small matrices."""
 

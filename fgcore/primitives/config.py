@@ -69,7 +69,7 @@ class FitPrimitivesConfig:
     """A shape whose mean near-surface |SDF error| (normalised) exceeds this counts as diverged."""
     min_area: float = 1.0e-5
     """Meshes with less surface area (m^2) are too small to sample and are skipped."""
-    plot_instances: int = 6
+    plot_instances: int = 8
     """Instances shown in the colour-coded primitives PNG."""
     max_train_shapes: Optional[int] = None
     """Use at most this many training shapes (None: all)."""
@@ -124,9 +124,9 @@ class TrainSegmentationConfig:
     """Std of the Gaussian jitter added to training inputs (normalised)."""
     bandwidth: float = 0.06
     """Mean Shift bandwidth (normalised: multiplied by the cloud's bbox diagonal)."""
-    log_every: int = 50
+    log_every: int = 20
     """Steps between dvclive log points of the training loss."""
-    eval_every: int = 300
+    eval_every: int = 100
     """Steps between evaluations on the test shapes (dvclive curves)."""
 
     def validate(self) -> None:

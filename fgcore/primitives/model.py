@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
 from fgcore.errors import FuncGraspError
 from fgcore.primitives.config import FitPrimitivesConfig
 from fgcore.primitives.sdf import SdfSamples
@@ -319,8 +320,6 @@ def closest_primitive(points: np.ndarray, spheres: np.ndarray) -> tuple[np.ndarr
 
 def save_decoder(path, decoder: SphereDecoder, cfg: FitPrimitivesConfig, object_ids: Sequence[str], latents: np.ndarray) -> None:
     """Write the decoder state dict with its config, training ids and codes (atomic)."""
-    from fgcore.artifacts import atomic_path
-
     blob = {
         "state_dict": decoder.state_dict(),
         "config": asdict(cfg),
@@ -328,30 +327,19 @@ def save_decoder(path, decoder: SphereDecoder, cfg: FitPrimitivesConfig, object_
         "object_ids": list(object_ids),
         "latents": torch.from_numpy(np.asarray(latents, dtype=np.float32)),
     }
-    import io
-
-    buf = io.BytesIO()  # torch names the zip's root folder after the file: save to a buffer, not to the temp name
-    torch.save(blob, buf)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(buf.getvalue())
+    save_checkpoint(path, blob)
 
 
 def load_decoder(path) -> tuple[SphereDecoder, FitPrimitivesConfig, dict]:
     """Read a decoder written by ``save_decoder``; a bad file is a one-line ``FuncGraspError``."""
-    from pathlib import Path
-
     from fgcore.config import from_dict
 
-    path = Path(path)
-    if not path.is_file():
-        raise FuncGraspError(f"{path}: decoder not found")
+    made_by = "dvc repro fit_primitives"
+    blob = load_checkpoint(path, "sphere decoder", made_by, ("state_dict", "config", "template", "object_ids", "latents"))
+    cfg = from_dict(FitPrimitivesConfig, blob["config"], f"{path}:config")
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-        cfg = from_dict(FitPrimitivesConfig, blob["config"], str(path))
         dec = SphereDecoder(blob["template"].double().numpy(), cfg.latent_dim, cfg.hidden, cfg.layers)
-        dec.load_state_dict(blob["state_dict"])
-    except FuncGraspError:
-        raise
-    except Exception as exc:
-        raise FuncGraspError(f"{path}: not a sphere decoder ({type(exc).__name__})") from None
+    except (AttributeError, TypeError, ValueError, RuntimeError) as exc:
+        raise FuncGraspError(f"{path}: not a sphere decoder (bad template: {type(exc).__name__}); rebuild it with `{made_by}`") from None
+    dec = restore(dec, blob["state_dict"], path, "sphere decoder", made_by)
     return dec, cfg, blob

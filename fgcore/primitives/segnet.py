@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
 from fgcore.errors import FuncGraspError
 
 log = logging.getLogger(__name__)
@@ -226,26 +227,15 @@ def train_segnet(
 
 def save_segnet(path: str | Path, model: SegNet, extra: dict | None = None) -> None:
     """Write the state dict with its spec (and ``extra`` config) atomically."""
-    from fgcore.artifacts import atomic_path
-
-    blob = {"state_dict": model.state_dict(), "spec": asdict(model.spec), "config": dict(extra or {})}
-    import io
-
-    buf = io.BytesIO()  # torch names the zip's root folder after the file: save to a buffer, not to the temp name
-    torch.save(blob, buf)
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(buf.getvalue())
+    save_checkpoint(path, {"state_dict": model.state_dict(), "spec": asdict(model.spec), "config": dict(extra or {})})
 
 
 def load_segnet(path: str | Path) -> SegNet:
     """Read a network written by ``save_segnet`` (eval mode); a bad file is a one-line error."""
-    path = Path(path)
-    if not path.is_file():
-        raise FuncGraspError(f"{path}: segmentation model not found; run `dvc repro train_segmentation`")
+    made_by = "dvc repro train_segmentation"
+    blob = load_checkpoint(path, "segmentation model", made_by, ("state_dict", "spec"))
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
         model = SegNet(SegNetSpec(**blob["spec"]))
-        model.load_state_dict(blob["state_dict"])
-    except Exception as exc:
-        raise FuncGraspError(f"{path}: not a segmentation model ({type(exc).__name__})") from None
-    return model.eval()
+    except (TypeError, ValueError) as exc:
+        raise FuncGraspError(f"{path}: segmentation model has a bad 'spec' ({exc}); rebuild it with `{made_by}`") from None
+    return restore(model, blob["state_dict"], path, "segmentation model", made_by).eval()

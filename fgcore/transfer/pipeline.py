@@ -52,7 +52,7 @@ log = logging.getLogger(__name__)
 class TransferConfig:
     """The ``transfer`` section of params.yaml."""
 
-    max_targets: int = 6
+    max_targets: int = 4
     """Test objects per category that get a transfer (one view each, first by view id); 0 = all."""
     max_per_primitive: int = 5
     """Source grasps kept per primitive to approximate the source NSGF (paper: <= 5)."""
@@ -89,7 +89,7 @@ class TransferConfig:
     targets: TargetConfig = field(default_factory=lambda: TargetConfig(n_surface=0))
     """How fine-tuning targets are built from the transferred grasps and their verdicts
     (``n_surface`` > 0 also labels that many uniform surface points, invalid unless near a survivor)."""
-    infer: InferConfig = field(default_factory=InferConfig)
+    infer: InferConfig = field(default_factory=lambda: InferConfig(pregrasp_margin=0.08))
     """Dense inference on the target (paper: 5k points)."""
     baselines: bool = True
     """Also produce the two baselines' grasps for the same targets."""

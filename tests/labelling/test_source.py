@@ -60,7 +60,7 @@ def test_missing_category_object_is_one_line_error(tmp_path):
     with pytest.raises(FuncGraspError, match="bowl"):
         annotate_source("bowl", BaseConfig(), AnnotateSourceConfig(n_grasps=4), SimConfig(), objects)
     with pytest.raises(FuncGraspError, match="acronym_files"):
-        annotate_source("mug", BaseConfig(), AnnotateSourceConfig(mode="acronym"), SimConfig(), objects)
+        annotate_source("mug", BaseConfig(), AnnotateSourceConfig(mode="acronym", acronym_files={}), SimConfig(), objects)
 
 
 def test_acronym_source_canonical_frame(acronym_dir):
