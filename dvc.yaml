@@ -5,11 +5,16 @@ stages:
     cmd: funcgrasp augment
     deps:
       - fgcore/dataset
+      - fgcore/acronym.py
       - fgcore/artifacts.py
       - fgcore/config.py
+      - fgcore/errors.py
+      - fgcore/schemas.py
+      - fgcore/transforms.py
       - stages/augment.py
     params:
-      - base
+      - base.seed
+      - base.categories
       - augment
     outs:
       - artifacts/augment
@@ -18,15 +23,21 @@ stages:
     deps:
       - artifacts/augment
       - fgcore/render
-      - fgcore/views.py
       - fgcore/viz
-      - fgcore/dataset/objects.py
       - fgcore/artifacts.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/gripper.py
+      - fgcore/schemas.py
       - fgcore/transforms.py
+      - fgcore/views.py
       - stages/render.py
     params:
-      - base
+      - base.seed
+      - base.categories
+      - base.threads
       - render
     outs:
       - artifacts/render
@@ -36,19 +47,24 @@ stages:
     cmd: funcgrasp annotate_source --category ${item.category}
     deps:
       - artifacts/augment
-      - fgcore/sim
       - fgcore/labelling
-      - fgcore/acronym.py
-      - fgcore/dataset/objects.py
-      - fgcore/dataset/canonical.py
+      - fgcore/sim
       - fgcore/viz
-      - fgcore/grasps.py
-      - fgcore/gripper.py
+      - fgcore/acronym.py
       - fgcore/artifacts.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/canonical.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/schemas.py
+      - fgcore/transforms.py
+      - fgcore/views.py
       - stages/annotate_source.py
     params:
-      - base
+      - base.seed
       - annotate_source
       - sim
     outs:
@@ -61,14 +77,21 @@ stages:
       - artifacts/augment
       - artifacts/render
       - fgcore/geometry
-      - fgcore/dataset/objects.py
-      - fgcore/views.py
       - fgcore/artifacts.py
+      - fgcore/checkpoint.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/schemas.py
       - fgcore/transforms.py
+      - fgcore/views.py
+      - fgcore/viz/__init__.py
+      - fgcore/viz/mcap_out.py
       - stages/train_pose.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - train_pose
     outs:
       - artifacts/train_pose/${item.category}
@@ -81,14 +104,21 @@ stages:
       - artifacts/render
       - artifacts/train_pose/${item.category}
       - fgcore/geometry
-      - fgcore/dataset/objects.py
-      - fgcore/views.py
       - fgcore/artifacts.py
+      - fgcore/checkpoint.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/schemas.py
       - fgcore/transforms.py
+      - fgcore/views.py
+      - fgcore/viz/__init__.py
+      - fgcore/viz/mcap_out.py
       - stages/train_completion.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - train_completion
     outs:
       - artifacts/train_completion/${item.category}
@@ -102,15 +132,21 @@ stages:
       - artifacts/train_pose/${item.category}
       - artifacts/train_completion/${item.category}
       - fgcore/geometry
-      - fgcore/dataset/objects.py
-      - fgcore/views.py
       - fgcore/viz
       - fgcore/artifacts.py
+      - fgcore/checkpoint.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/gripper.py
+      - fgcore/schemas.py
       - fgcore/transforms.py
+      - fgcore/views.py
       - stages/infer_geometry.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - train_completion
       - infer_geometry
     outs:
@@ -122,17 +158,25 @@ stages:
     deps:
       - artifacts/annotate_source/${item.category}
       - artifacts/train_completion/${item.category}/model.pt
-      - fgcore/nsgf
       - fgcore/geometry
+      - fgcore/nsgf
       - fgcore/sim
       - fgcore/viz
+      - fgcore/artifacts.py
+      - fgcore/checkpoint.py
+      - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
-      - fgcore/artifacts.py
-      - fgcore/config.py
+      - fgcore/schemas.py
+      - fgcore/transforms.py
+      - fgcore/views.py
       - stages/fit_source.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - fit_source
       - sim
     outs:
@@ -144,12 +188,17 @@ stages:
     deps:
       - artifacts/augment
       - fgcore/primitives
-      - fgcore/dataset/objects.py
       - fgcore/artifacts.py
+      - fgcore/checkpoint.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/schemas.py
       - stages/fit_primitives.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - fit_primitives
     outs:
       - artifacts/fit_primitives/${item.category}
@@ -161,12 +210,17 @@ stages:
       - artifacts/augment
       - artifacts/fit_primitives/${item.category}
       - fgcore/primitives
-      - fgcore/dataset/objects.py
       - fgcore/artifacts.py
+      - fgcore/checkpoint.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/schemas.py
       - stages/train_segmentation.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - train_segmentation
     outs:
       - artifacts/train_segmentation/${item.category}
@@ -181,21 +235,28 @@ stages:
       - artifacts/annotate_source/${item.category}
       - artifacts/fit_source/${item.category}
       - artifacts/train_segmentation/${item.category}
-      - fgcore/transfer
       - fgcore/baselines
+      - fgcore/geometry
       - fgcore/nsgf
       - fgcore/primitives
-      - fgcore/geometry
       - fgcore/sim
+      - fgcore/transfer
       - fgcore/viz
-      - fgcore/views.py
+      - fgcore/artifacts.py
+      - fgcore/checkpoint.py
+      - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
-      - fgcore/artifacts.py
-      - fgcore/config.py
+      - fgcore/schemas.py
+      - fgcore/transforms.py
+      - fgcore/views.py
       - stages/transfer.py
     params:
-      - base
+      - base.seed
+      - base.threads
       - transfer
       - sim
     outs:
@@ -209,13 +270,25 @@ stages:
       - artifacts/render/views.parquet
       - fgcore/evaluation
       - fgcore/sim
-      - fgcore/grasps.py
-      - fgcore/gripper.py
       - fgcore/artifacts.py
       - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/schemas.py
+      - fgcore/transforms.py
+      - fgcore/views.py
+      - fgcore/viz/__init__.py
+      - fgcore/viz/mcap_out.py
+      - fgcore/viz/plots.py
+      - fgcore/viz/wire.py
       - stages/evaluate.py
     params:
-      - base
+      - base.seed
+      - base.categories
+      - base.threads
       - evaluate
       - sim
     outs:

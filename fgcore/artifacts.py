@@ -145,6 +145,11 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
             shutil.rmtree(tmp)
 
 
+def safe_name(view_id: str) -> str:
+    """A file name for a view id (``obj/3`` -> ``obj__3``)."""
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in view_id.replace("/", "__"))
+
+
 def write_table(data: pa.Table | Mapping[str, Any], table_schema: pa.Schema, path: str | Path) -> None:
     """Write ``data`` (a Table or a column mapping) cast to ``table_schema`` atomically as Parquet."""
     if not isinstance(data, pa.Table):

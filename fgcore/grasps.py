@@ -15,37 +15,13 @@ import pyarrow as pa
 from fgcore import gripper
 from fgcore.artifacts import (
     POSE_TYPE,
-    VEC3_TYPE,
     arrow_to_poses,
     poses_to_arrow,
     read_table,
-    schema,
     vectors_to_arrow,
     write_table,
 )
-
-GRASPS_SCHEMA = schema(
-    "grasps/v1",
-    [
-        pa.field("grasp_id", pa.int64(), nullable=False),
-        pa.field("object_id", pa.string()),
-        pa.field("T_obj_gripper", POSE_TYPE, nullable=False),
-        pa.field("T_cam_gripper", POSE_TYPE),
-        pa.field("width", pa.float64(), nullable=False),
-        pa.field("contact_left", VEC3_TYPE),
-        pa.field("contact_right", VEC3_TYPE),
-        pa.field("success", pa.bool_()),
-        pa.field("failure_reason", pa.string()),
-        pa.field("validity", pa.float64()),
-        pa.field("confidence", pa.float64()),
-        pa.field("rank", pa.int64()),
-        pa.field("origin", pa.string()),
-    ],
-)
-"""success: simulator or label verdict (null: not judged); failure_reason: the simulator's reason
-(null on success); validity: NSGF q (logit > 0 is valid); confidence: shape-aware confidence used
-for ranking; rank: 0 = best; origin: where the grasp came from ("acronym_flex", "antipodal_sim",
-"nsgf", "transfer", "baseline_fixed", "baseline_antipodal", ...)."""
+from fgcore.schemas import GRASPS_SCHEMA  # noqa: F401 (re-exported)
 
 
 def make_grasps_table(

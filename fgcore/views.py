@@ -38,6 +38,7 @@ import numpy as np
 from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
 from fgcore.transforms import matrix_to_quat
+from fgcore.schemas import VIEWS_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
 
@@ -703,38 +704,6 @@ def _read(fh, path, depth_topic, mask_topic, calib_topic, tf_topics, world_frame
 # --------------------------------------------------------------------------------------------
 # The index table beside a recording (artifacts/render/views.parquet)
 # --------------------------------------------------------------------------------------------
-
-
-def _views_schema():
-    import pyarrow as pa
-
-    from fgcore.artifacts import POSE_TYPE, schema
-
-    return schema(
-        "views/v1",
-        [
-            pa.field("view_index", pa.int64(), nullable=False),
-            pa.field("view_id", pa.string(), nullable=False),
-            pa.field("object_id", pa.string()),
-            pa.field("category", pa.string()),
-            pa.field("split", pa.string()),
-            pa.field("log_time_ns", pa.int64(), nullable=False),
-            pa.field("T_world_cam", POSE_TYPE, nullable=False),
-            pa.field("T_world_obj", POSE_TYPE),
-            pa.field("n_mask_pixels", pa.int64(), nullable=False),
-            pa.field("n_valid_mask_pixels", pa.int64(), nullable=False),
-            pa.field("K", pa.list_(pa.field("element", pa.float64()), 9), nullable=False),
-            pa.field("width", pa.int64(), nullable=False),
-            pa.field("height", pa.int64(), nullable=False),
-        ],
-    )
-
-
-VIEWS_SCHEMA = _views_schema()
-"""views/v1, one row per view of views.mcap in recording order: view_index (position in the
-file), view_id, object_id, category, split, log_time_ns, T_world_cam, T_world_obj (row-major
-4x4), n_mask_pixels (object pixels), n_valid_mask_pixels (object pixels with a depth return),
-K (3x3 row-major), width, height."""
 
 
 def index_row(view: View, view_index: int) -> dict[str, Any]:

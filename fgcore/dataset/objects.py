@@ -14,30 +14,9 @@ import numpy as np
 import pyarrow as pa
 import trimesh
 
-from fgcore.artifacts import VEC3_TYPE, fixed_list_to_numpy, read_table, schema
+from fgcore.artifacts import fixed_list_to_numpy, read_table
 from fgcore.errors import ArtifactError, FuncGraspError
-
-OBJECTS_SCHEMA = schema(
-    "objects/v1",
-    [
-        pa.field("object_id", pa.string(), nullable=False),
-        pa.field("category", pa.string(), nullable=False),
-        pa.field("source", pa.string(), nullable=False),
-        pa.field("base_shape", pa.string(), nullable=False),
-        pa.field("augmentation", pa.string(), nullable=False),
-        pa.field("taper", pa.float64()),
-        pa.field("stretch", pa.float64()),
-        pa.field("split", pa.string()),
-        pa.field("extents", VEC3_TYPE),
-        pa.field("volume", pa.float64()),
-        pa.field("watertight", pa.bool_()),
-        pa.field("mesh_path", pa.string()),
-        pa.field("rejection_reason", pa.string()),
-        pa.field("keypoints_json", pa.string()),
-        pa.field("repairs", pa.string()),
-    ],
-)
-"""objects/v1: see docs/DESIGN.md; extents (3,) m in the canonical frame, volume m^3."""
+from fgcore.schemas import OBJECTS_SCHEMA  # noqa: F401 (re-exported)
 
 
 def read_objects(path: str | Path) -> pa.Table:

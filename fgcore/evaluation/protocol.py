@@ -19,28 +19,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pyarrow as pa
 
 from fgcore import gripper
-from fgcore.artifacts import schema
 from fgcore.transforms import invert
-
-EVAL_SCHEMA = schema(
-    "evaluation/v1",
-    [
-        pa.field("method", pa.string(), nullable=False),
-        pa.field("mode", pa.string(), nullable=False),
-        pa.field("category", pa.string(), nullable=False),
-        pa.field("view_id", pa.string(), nullable=False),
-        pa.field("object_id", pa.string(), nullable=False),
-        pa.field("grasp_index", pa.int64(), nullable=False),
-        pa.field("rank", pa.int64()),
-        pa.field("success", pa.bool_(), nullable=False),
-        pa.field("reason", pa.string(), nullable=False),
-        pa.field("n_valid", pa.int64(), nullable=False),
-    ],
-)
-"""One row per scored grasp. n_valid: the object's number of valid grasps for that method."""
+from fgcore.schemas import EVAL_SCHEMA  # noqa: F401 (re-exported)
 
 
 def executed_poses(T_obj_gripper: np.ndarray, T_cam_obj_est: np.ndarray, T_world_cam: np.ndarray, T_world_obj: np.ndarray) -> np.ndarray:

@@ -63,8 +63,8 @@ def _view_poses(views_index: pa.Table) -> dict[str, tuple[np.ndarray, np.ndarray
 def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner, category: str, transfer_dir: Path, objects: pa.Table, poses: dict) -> list[dict]:
     """Rows of ``evaluation/v1`` for every target, method and mode of one category."""
     from fgcore.dataset.objects import load_mesh
-    from fgcore.geometry.infer import safe_name
-    from fgcore.transfer.run import TARGETS_SCHEMA
+    from fgcore.artifacts import safe_name
+    from fgcore.schemas import TARGETS_SCHEMA
 
     targets = read_table(require(transfer_dir / "targets.parquet", f"transfer@{category}"), TARGETS_SCHEMA).to_pylist()
     by_id = {r["object_id"]: r for r in objects.to_pylist()}

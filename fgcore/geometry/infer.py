@@ -25,50 +25,20 @@ import pyarrow as pa
 import torch
 
 from fgcore import transforms as tf
-from fgcore.artifacts import POSE_TYPE, schema, write_json, write_table
+from fgcore.artifacts import write_json, write_table
 from fgcore.errors import FuncGraspError
 from fgcore.geometry import metrics as gm
 from fgcore.geometry.config import InferGeometryConfig
 from fgcore.geometry.field import ShapeField, write_npz
 from fgcore.geometry.pose import BadViewError, is_symmetric, pose_errors
 from fgcore.geometry.tsdf import tsdf_volume
+from fgcore.artifacts import safe_name  # noqa: F401 (re-exported)
+from fgcore.schemas import GEOMETRY_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
 
-GEOMETRY_SCHEMA = schema("geometry/v1", [
-    pa.field("view_id", pa.string(), nullable=False),
-    pa.field("object_id", pa.string()),
-    pa.field("category", pa.string()),
-    pa.field("status", pa.string(), nullable=False),  # "ok" | "failed"
-    pa.field("error", pa.string()),
-    pa.field("T_cam_obj_est", POSE_TYPE),
-    pa.field("T_cam_obj_true", POSE_TYPE),
-    pa.field("scale_est", pa.float64()),
-    pa.field("scale_true", pa.float64()),
-    pa.field("mesh_path", pa.string()),
-    pa.field("field_path", pa.string()),
-    pa.field("n_vertices", pa.int64()),
-    pa.field("confidence_mean", pa.float64()),
-    pa.field("rot_err_deg", pa.float64()),
-    pa.field("trans_err_cm", pa.float64()),
-    pa.field("scale_err_pct", pa.float64()),
-    pa.field("up_err_deg", pa.float64()),
-    pa.field("iou", pa.float64()),
-    pa.field("chamfer_l1", pa.float64()),
-    pa.field("accuracy", pa.float64()),
-    pa.field("completeness", pa.float64()),
-    pa.field("normal_consistency", pa.float64()),
-    pa.field("seconds", pa.float64()),
-])
-"""geometry/v1: one row per view; metric columns null when unknown (failure or no ground truth).
-Chamfer-type distances are fractions of the true bbox diagonal (see ``fgcore.geometry.metrics``)."""
 
 METRIC_KEYS = ("iou", "chamfer_l1", "accuracy", "completeness", "normal_consistency")
-
-
-def safe_name(view_id: str) -> str:
-    """A file name for a view id (``obj/3`` -> ``obj__3``)."""
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in view_id.replace("/", "__"))
 
 
 def infer_view(view, pose_model, completion_model, cfg: InferGeometryConfig, res: int, trunc: float, n_points: int):

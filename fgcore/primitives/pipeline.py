@@ -13,17 +13,15 @@ import logging
 import time
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import pyarrow as pa
 
 from fgcore.artifacts import (
-    VEC3_TYPE,
     atomic_dir,
     fixed_list_to_numpy,
     read_table,
-    schema,
     vectors_to_arrow,
     write_json,
     write_table,
@@ -31,61 +29,9 @@ from fgcore.artifacts import (
 from fgcore.config import BaseConfig, rng, stage_seed
 from fgcore.errors import FuncGraspError
 from fgcore.primitives.config import FitPrimitivesConfig, TrainSegmentationConfig
+from fgcore.schemas import SHAPES_SCHEMA, PRIMITIVES_SCHEMA, LABELS_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
-
-SHAPES_SCHEMA = schema(
-    "primitive_shapes/v1",
-    [
-        pa.field("object_id", pa.string(), nullable=False),
-        pa.field("split", pa.string(), nullable=False),
-        pa.field("status", pa.string(), nullable=False),
-        pa.field("reason", pa.string()),
-        pa.field("scale", pa.float64()),
-        pa.field("near_l1_m", pa.float64()),
-        pa.field("sign_acc", pa.float64()),
-        pa.field("iou", pa.float64()),
-        pa.field("n_present", pa.int32()),
-    ],
-)
-"""primitive_shapes/v1: one row per accepted object of the category. status: "ok" | "skipped"
-(cannot be sampled) | "diverged" (fit error above ``max_error``) | "unused" (beyond
-``max_train_shapes``); scale = bbox diagonal (m);
-near_l1_m = mean |SDF error| near the surface (m); sign_acc / iou on uniform samples; n_present =
-primitives that own at least one labelled surface point."""
-
-PRIMITIVES_SCHEMA = schema(
-    "primitives/v1",
-    [
-        pa.field("object_id", pa.string(), nullable=False),
-        pa.field("split", pa.string(), nullable=False),
-        pa.field("primitive", pa.int16(), nullable=False),
-        pa.field("centre", VEC3_TYPE, nullable=False),
-        pa.field("radius", pa.float64(), nullable=False),
-        pa.field("centre_norm", VEC3_TYPE, nullable=False),
-        pa.field("radius_norm", pa.float64(), nullable=False),
-        pa.field("n_points", pa.int32(), nullable=False),
-        pa.field("surface_centre", VEC3_TYPE, nullable=False),
-    ],
-)
-"""primitives/v1: N_S rows per "ok" shape. centre (m, metric canonical) and radius (m) of sphere
-j; the same in the normalised frame; n_points = labelled surface points owned by j;
-surface_centre = Mean Shift centre of those points (NaN when n_points == 0), i.e. what
-``primitive_centres`` estimates from the segmentation net."""
-
-LABELS_SCHEMA = schema(
-    "primitive_labels/v1",
-    [
-        pa.field("object_id", pa.string(), nullable=False),
-        pa.field("split", pa.string(), nullable=False),
-        pa.field("x", pa.float32(), nullable=False),
-        pa.field("y", pa.float32(), nullable=False),
-        pa.field("z", pa.float32(), nullable=False),
-        pa.field("label", pa.int16(), nullable=False),
-    ],
-)
-"""primitive_labels/v1: ``label_points`` rows per "ok" shape: an area-uniform surface point (m,
-metric canonical) and the index of its closest sphere primitive."""
 
 
 def _set_threads(base: BaseConfig) -> None:

@@ -32,7 +32,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 
 from fgcore import gripper
 from fgcore.config import check

@@ -24,34 +24,16 @@ import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
-from fgcore.artifacts import POSE_TYPE, atomic_dir, poses_to_arrow, read_table, require, schema, write_json, write_table
+from fgcore.artifacts import POSE_TYPE, atomic_dir, poses_to_arrow, read_table, require, write_json, write_table
 from fgcore.config import BaseConfig, rng as make_rng
 from fgcore.grasps import poses_and_widths, read_grasps, write_grasps
 from fgcore.transfer.pipeline import TransferConfig, prepare_source, transfer_target
+from fgcore.schemas import TARGETS_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
 
 METHODS = ("funcgrasp", "fixed_transfer", "antipodal_cloud")
 """Grasp sets written per target: ours and the two baselines."""
-
-TARGETS_SCHEMA = schema(
-    "transfer_targets/v1",
-    [
-        pa.field("view_id", pa.string(), nullable=False),
-        pa.field("object_id", pa.string(), nullable=False),
-        pa.field("category", pa.string(), nullable=False),
-        pa.field("status", pa.string(), nullable=False),
-        pa.field("error", pa.string()),
-        pa.field("T_cam_obj_est", POSE_TYPE),
-        pa.field("scale_est", pa.float64()),
-        pa.field("n_grasps", pa.int64()),
-        pa.field("n_fixed_transfer", pa.int64()),
-        pa.field("n_antipodal_cloud", pa.int64()),
-        pa.field("stats_json", pa.string()),
-    ],
-)
-"""One row per target view: status "ok" | "failed" (error says why), the estimated pose used,
-grasp counts per method and the step statistics and timings as JSON."""
 
 
 @dataclass(frozen=True)
@@ -126,7 +108,8 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
 
     from fgcore.errors import FuncGraspError
     from fgcore.geometry.field import ShapeField
-    from fgcore.geometry.infer import GEOMETRY_SCHEMA, safe_name
+    from fgcore.artifacts import safe_name
+    from fgcore.schemas import GEOMETRY_SCHEMA
     from fgcore.grasps import make_grasps_table
     from fgcore.nsgf.model import NSGF, save_nsgf
     from fgcore.primitives.segnet import load_segnet
