@@ -19,6 +19,7 @@ repro: $(VENV)/.installed
 	dvc repro
 
 test: $(VENV)/.installed
+	ruff check .
 	pytest
 
 bench: $(VENV)/.installed

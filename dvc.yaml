@@ -7,6 +7,7 @@ stages:
       - fgcore/dataset
       - fgcore/acronym.py
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/config.py
       - fgcore/errors.py
       - fgcore/schemas.py
@@ -15,6 +16,7 @@ stages:
     params:
       - base.seed
       - base.categories
+      - categories
       - augment
     outs:
       - artifacts/augment
@@ -25,6 +27,7 @@ stages:
       - fgcore/render
       - fgcore/viz
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
@@ -38,6 +41,7 @@ stages:
       - base.seed
       - base.categories
       - base.threads
+      - categories
       - render
     outs:
       - artifacts/render
@@ -52,6 +56,7 @@ stages:
       - fgcore/viz
       - fgcore/acronym.py
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
       - fgcore/dataset/canonical.py
@@ -65,6 +70,7 @@ stages:
       - stages/annotate_source.py
     params:
       - base.seed
+      - categories.${item.category}
       - annotate_source
       - sim
     outs:
@@ -78,6 +84,7 @@ stages:
       - artifacts/render
       - fgcore/geometry
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -91,6 +98,7 @@ stages:
       - stages/train_pose.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - train_pose
     outs:
@@ -105,6 +113,7 @@ stages:
       - artifacts/train_pose/${item.category}
       - fgcore/geometry
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -118,6 +127,7 @@ stages:
       - stages/train_completion.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - train_completion
     outs:
@@ -134,6 +144,7 @@ stages:
       - fgcore/geometry
       - fgcore/viz
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -146,6 +157,7 @@ stages:
       - stages/infer_geometry.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - train_completion
       - infer_geometry
@@ -163,6 +175,7 @@ stages:
       - fgcore/sim
       - fgcore/viz
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -176,6 +189,7 @@ stages:
       - stages/fit_source.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - fit_source
       - sim
@@ -189,6 +203,7 @@ stages:
       - artifacts/augment
       - fgcore/primitives
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -198,6 +213,7 @@ stages:
       - stages/fit_primitives.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - fit_primitives
     outs:
@@ -211,6 +227,7 @@ stages:
       - artifacts/fit_primitives/${item.category}
       - fgcore/primitives
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -220,6 +237,7 @@ stages:
       - stages/train_segmentation.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - train_segmentation
     outs:
@@ -243,6 +261,7 @@ stages:
       - fgcore/transfer
       - fgcore/viz
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/checkpoint.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
@@ -256,6 +275,7 @@ stages:
       - stages/transfer.py
     params:
       - base.seed
+      - categories.${item.category}
       - base.threads
       - transfer
       - sim
@@ -271,6 +291,7 @@ stages:
       - fgcore/evaluation
       - fgcore/sim
       - fgcore/artifacts.py
+      - fgcore/categories.py
       - fgcore/config.py
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
@@ -289,6 +310,7 @@ stages:
       - base.seed
       - base.categories
       - base.threads
+      - categories
       - evaluate
       - sim
     outs:

@@ -3,15 +3,51 @@
 base:
   seed: 0
   threads: 2
-  categories: [mug, bowl, bottle]
+  categories: [mug, bowl, bottle]   # names from the registry below
+categories:                 # the category registry (fgcore/categories.py; README "Add a category")
+  mug:
+    generator: mug          # procedural generator (augment.source: procedural); "" = none
+    mesh_folder: ""         # a folder of mesh files: the category's shapes come from it instead
+    up_axis: z              # up in its ACRONYM / mesh-folder meshes (ShapeNet is y up)
+    front: handle           # handle: detect the handle, turn it to +x | none
+    symmetric: false        # rotation about up ambiguous (pose loss by the up axis only)
+    size: [0.08, 0.13]      # m, of size_measure
+    size_measure: height    # height | diameter
+    variants: taper_stretch # TransGrasp augmentation: taper_stretch (x9) | stretch (x5) | none
+    shapenet_synset: "03797390"
+    acronym_prefix: Mug
+    acronym_source: ../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5   # annotate_source.mode acronym
+  bowl:
+    generator: bowl
+    mesh_folder: ""
+    up_axis: z
+    front: none
+    symmetric: true
+    size: [0.10, 0.25]
+    size_measure: diameter
+    variants: taper_stretch
+    shapenet_synset: "02880940"
+    acronym_prefix: Bowl
+    acronym_source: ../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5
+  bottle:
+    generator: bottle
+    mesh_folder: ""
+    up_axis: y
+    front: none
+    symmetric: true
+    size: [0.15, 0.35]
+    size_measure: height
+    variants: stretch
+    shapenet_synset: "02876657"
+    acronym_prefix: Bottle
+    acronym_source: ../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5
 augment:
   source: procedural      # procedural | shapenet | acronym (then set root)
   root: ""                # ShapeNetCore v2 or ACRONYM folder for real data
   n_base: {mug: 12, bowl: 10, bottle: 10}   # base shapes per category (x9 / x9 / x5 with augmentation)
   test_fraction: 0.2      # base shapes held out per category, with all their variants
   augment: true           # TransGrasp taper/stretch variants
-  size_ranges: {mug: [0.08, 0.13], bowl: [0.10, 0.25], bottle: [0.15, 0.35]}  # m: mug/bottle height, bowl diameter
-  up_axes: {}             # real data up-axis overrides, e.g. {bottle: y, Mug_<id>: z}
+  up_axes: {}             # real data up-axis overrides of the registry's, e.g. {bottle: y, Mug_<id>: z}
   remesh_resolution: 128  # open / multi-part real meshes are re-meshed watertight on this grid
   segments: 48
   contact_sheet_columns: 10
@@ -53,15 +89,9 @@ render:
   max_objects: 0            # per category, 0 = all
   contact_sheet_views: 12
 annotate_source:
-  mode: procedural          # procedural (first train object of augment, our labeller) | acronym (paper profile)
+  mode: procedural          # procedural (first train object of augment, our labeller) | acronym (categories.<c>.acronym_source; paper profile)
   n_grasps: 1500            # antipodal candidates labelled per source object (procedural)
   labels: flex              # acronym mode: flex (ACRONYM's labels) | sim (re-label with our simulator)
-  acronym_files:            # acronym mode (paper profile): the TransGrasp source objects
-    mug: ../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5
-    bowl: ../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5
-    bottle: ../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5
-  up_axes: {mug: z, bowl: z, bottle: y}
-  front_axes: {mug: auto}   # source axis that becomes +x; auto = detected mug handle
   antipodal:
     cone_angle: 0.3         # rad, friction cone half angle at both contacts
     max_width: 0.075        # m

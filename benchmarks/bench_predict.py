@@ -110,7 +110,8 @@ def main(argv: list[str] | None = None) -> dict:
                 result["skipped"][c] = str(exc)
                 continue
             result["categories"][c] = bench_category(c, bundle, settings, max(1, a.repeats), Path(tmp))
-            print(c, json.dumps({k: v for k, v in result["categories"][c].items() if k in ("warm_wall_s_mean", "meets_target_warm", "n_grasps", "true_mesh_check")}))
+            print(c, json.dumps({k: v for k, v in result["categories"][c].items()
+                                 if k in ("warm_wall_s_mean", "meets_target_warm", "n_grasps", "true_mesh_check")}))
     write_json(result, a.out)
     print(f"wrote {a.out}")
     return result

@@ -38,7 +38,8 @@ def _meshes(n: int):
         rows = accepted(read_objects(path))
         idx = np.linspace(0, len(rows) - 1, min(n, len(rows))).astype(int)
         return [load_mesh(rows[i], root=ROOT) for i in idx], "artifacts/augment meshes"
-    return [trimesh.creation.cylinder(0.04, 0.1, sections=48), trimesh.creation.box((0.07, 0.07, 0.25)), trimesh.creation.icosphere(3, 0.06)], "trimesh primitives"
+    return [trimesh.creation.cylinder(0.04, 0.1, sections=48), trimesh.creation.box((0.07, 0.07, 0.25)),
+            trimesh.creation.icosphere(3, 0.06)], "trimesh primitives"
 
 
 def _job(args):

@@ -39,7 +39,7 @@ def _mug():
 
 def bench_trials(n: int, processes: int) -> dict:
     from fgcore.labelling import sample_antipodal
-    from fgcore.sim import LocalRunner, SimConfig, object_spec, run_trials, summarize
+    from fgcore.sim import LocalRunner, object_spec, run_trials, summarize
 
     name, mesh, T = _mug()
     cfg = _shipped_sim()

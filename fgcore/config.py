@@ -34,14 +34,17 @@ from typing import Any, TypeVar
 
 import yaml
 
+from fgcore.categories import BUILTIN, Category, load_registry
 from fgcore.errors import ConfigError
 
 T = TypeVar("T")
 
-CATEGORIES = ("mug", "bowl", "bottle")
+CATEGORIES = tuple(BUILTIN)
+"""The built-in categories (``fgcore.categories.BUILTIN``); a run's are ``base.categories``."""
 
 SECTIONS: dict[str, str] = {
     "base": "fgcore.config:BaseConfig",
+    "categories": "fgcore.categories:Category",
     "augment": "fgcore.dataset.config:AugmentConfig",
     "render": "fgcore.render.config:RenderConfig",
     "annotate_source": "fgcore.labelling.source:AnnotateSourceConfig",
@@ -57,8 +60,9 @@ SECTIONS: dict[str, str] = {
     "predict": "fgcore.predict:PredictConfig",
 }
 """Every params.yaml section and the config class that owns it (``module:Class``, imported lazily
-by ``section_class``: some owners import torch). A section not named here is an error in
-``load_params``; ``tests/test_config.py`` checks that each class's defaults equal params.yaml."""
+by ``section_class``: some owners import torch; ``categories`` maps names to ``Category``).
+A section not named here is an error in ``load_params``; ``tests/test_config.py`` checks that
+each class's defaults equal params.yaml."""
 
 
 def section_class(section: str) -> type:
@@ -84,15 +88,23 @@ class BaseConfig:
     threads: int = 2
     """Worker processes / torch threads a stage may use."""
     categories: tuple[str, ...] = CATEGORIES
-    """Categories the pipeline runs on."""
+    """Categories the pipeline runs on (names from the ``categories`` registry)."""
+    registry: Mapping[str, Category] = dataclasses.field(default_factory=lambda: dict(BUILTIN),
+                                                         metadata={"section": "categories"})
+    """The category registry: params.yaml's top-level ``categories`` section (``load_base``),
+    not a key of ``base``."""
 
     def validate(self) -> None:
         check(self.threads >= 1, "threads", "must be >= 1")
         check(len(self.categories) >= 1, "categories", "must name at least one category")
         for c in self.categories:
-            check(c in CATEGORIES, "categories", f"unknown category {c!r} (known: {', '.join(CATEGORIES)})")
+            check(c in self.registry, "categories", f"unknown category {c!r} (params.yaml categories: {', '.join(self.registry)})")
         dup = sorted({c for c in self.categories if self.categories.count(c) > 1})
         check(not dup, "categories", f"{dup[0] if dup else ''!r} is listed twice")
+
+    def category(self, name: str) -> Category:
+        """The registry entry of ``name``; an unknown name is a one-line ``ConfigError``."""
+        return require_category(name, self)
 
 
 def _field_default(f: dataclasses.Field) -> Any:
@@ -165,7 +177,7 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | None, section: str, base: 
     if odd:
         raise ConfigError(f"{section}: keys must be strings, got {odd[0]!r}")
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
+    fields = {f.name: f for f in dataclasses.fields(cls) if "section" not in f.metadata}  # not from this mapping
     unknown = sorted(set(data) - set(fields))
     if unknown:
         close = difflib.get_close_matches(unknown[0], fields, n=1)
@@ -231,10 +243,16 @@ def load_params(path: str | Path = "params.yaml", extra: tuple[str, ...] = ()) -
     return data
 
 
+def load_base(params: Mapping[str, Any]) -> BaseConfig:
+    """``base`` of a params mapping, with the ``categories`` registry (built-ins if absent)."""
+    registry = load_registry(params.get("categories"))
+    return from_dict(BaseConfig, params.get("base"), "base", base=BaseConfig(registry=registry))
+
+
 def load_stage(path: str | Path, section: str, cls: type[T]) -> tuple[BaseConfig, T]:
-    """Load ``base`` and the stage's own ``section`` from params.yaml as typed configs."""
+    """Load ``base`` (with the category registry) and the stage's own ``section`` from params.yaml."""
     params = load_params(path, extra=(section,))
-    base = from_dict(BaseConfig, params.get("base"), "base")
+    base = load_base(params)
     if section not in params:
         raise ConfigError(f"{path}: missing section {section!r}")
     return base, from_dict(cls, params.get(section), section)
@@ -255,8 +273,9 @@ def rng(base: BaseConfig, stage: str, *extra: object):
     return np.random.default_rng(stage_seed(base, stage, *extra))
 
 
-def require_category(category: str) -> str:
-    """Return ``category`` or raise a one-line error listing the known ones."""
-    if category not in CATEGORIES:
-        raise ConfigError(f"category: unknown category {category!r} (known: {', '.join(CATEGORIES)})")
-    return category
+def require_category(category: str, base: BaseConfig | None = None) -> Category:
+    """The registry entry of ``category`` (``base.registry``, or the built-ins) or a one-line error."""
+    registry = base.registry if base is not None else BUILTIN
+    if category not in registry:
+        raise ConfigError(f"category: unknown category {category!r} (params.yaml categories: {', '.join(registry)})")
+    return registry[category]

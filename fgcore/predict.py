@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from fgcore.config import check, require_category
+from fgcore.config import check
 from fgcore.errors import FuncGraspError
 from fgcore.observation import SegmentConfig
 
@@ -100,14 +100,14 @@ class Settings:
 def load_settings(params: str | Path | None) -> Settings:
     """Typed settings from a params.yaml (sections ``base``, ``predict``, ``transfer``, ``sim``,
     ``infer_geometry``; every missing section takes its defaults). ``None``: all defaults."""
-    from fgcore.config import BaseConfig, from_dict, load_params
+    from fgcore.config import from_dict, load_base, load_params
     from fgcore.geometry.config import InferGeometryConfig
     from fgcore.sim.config import SimConfig
     from fgcore.transfer.pipeline import TransferConfig
 
     data = load_params(params) if params is not None else {}
     return Settings(
-        base=from_dict(BaseConfig, data.get("base"), "base"),
+        base=load_base(data),
         predict=from_dict(PredictConfig, data.get("predict"), "predict"),
         transfer=from_dict(TransferConfig, data.get("transfer"), "transfer"),
         sim=from_dict(SimConfig, data.get("sim"), "sim"),
@@ -300,7 +300,6 @@ class Bundle:
 
     def require(self, category: str) -> dict[str, Path]:
         """The files of ``category``, or a one-line error naming the first missing one and its target."""
-        require_category(category)
         out = {}
         for name, (path, target) in self.files(category).items():
             if not path.is_file():
@@ -469,7 +468,7 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     Parameters
     ----------
     obs : where the frame comes from (``Observation``) or an already loaded ``ObservedView``.
-    category : "mug", "bowl" or "bottle" (its trained artifacts must be in ``bundle``).
+    category : a name of ``settings.base.registry`` (its trained artifacts must be in ``bundle``).
     bundle : the trained artifacts.
     settings : ``load_settings(params)``.
     rng : seeded generator for surface sampling, transfer and fine-tuning.
@@ -488,7 +487,7 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     from fgcore.transfer.pipeline import primitive_centres_of, transfer_target
     from fgcore.transforms import table_plane
 
-    require_category(category)
+    settings.base.category(category)  # an unknown name is a one-line error naming the registry
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
     bundle.require(category)  # cheap checks first: missing artifacts, then the observation

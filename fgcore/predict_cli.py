@@ -12,7 +12,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="object category: mug, bowl or bottle"),
+    category: str = typer.Option(..., help="object category (a name under params.yaml categories: mug, bowl, bottle by default)"),
     out: str = typer.Option(..., help="output folder (created or replaced atomically): grasps.parquet, scene.mcap, best.png, summary.json"),
     depth: Optional[str] = typer.Option(None, help="depth image: 16-bit PNG in millimetres or float .npy in metres (0/NaN = no return)"),
     intrinsics: Optional[str] = typer.Option(None, help="intrinsics JSON {fx, fy, cx, cy, width, height} (with --depth)"),
@@ -27,21 +27,20 @@ def main(
     view_index: int = typer.Option(0, help="recording: which depth frame (0 = first)"),
     log_time_ns: Optional[int] = typer.Option(None, help="recording: pick the view at this log time (ns) instead of --view-index"),
     bundle: str = typer.Option("artifacts", help="folder of trained artifacts in the artifacts/ layout"),
-    params: Optional[str] = typer.Option("params.yaml", help="params file (sections base, predict, transfer, sim, infer_geometry); missing sections take defaults"),
+    params: Optional[str] = typer.Option("params.yaml", help="params file (sections base, predict, transfer, sim, infer_geometry); "
+                                                             "missing sections take defaults"),
     seed: Optional[int] = typer.Option(None, help="random seed (default: base.seed of the params file)"),
 ) -> None:
-    """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen mug, bowl or bottle."""
+    """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen object of a known category."""
     import dataclasses
     import logging
     import time
     from pathlib import Path
 
     from fgcore.config import rng as make_rng
-    from fgcore.config import require_category
     from fgcore.errors import FuncGraspError
     from fgcore.predict import Bundle, Observation, check_out_dir, format_summary, load_settings, predict, write_outputs
 
-    require_category(category)
     check_out_dir(out)
     if view_index < 0:
         raise FuncGraspError(f"--view-index: must be >= 0, got {view_index}")
@@ -50,6 +49,7 @@ def main(
             raise FuncGraspError(f"{params}: params file not found")
         params = None  # outside a checkout: all defaults
     settings = load_settings(params)
+    settings.base.category(category)  # an unknown name is a one-line error naming the registry
     if seed is not None:
         settings = dataclasses.replace(settings, base=dataclasses.replace(settings.base, seed=int(seed)))
     p = lambda s: Path(s) if s else None  # noqa: E731

@@ -105,7 +105,9 @@ def main(argv: list[str] | None = None) -> None:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder")
-    ap.add_argument("--category", default="mug", choices=("mug", "bowl", "bottle"))
+    from fgcore.dataset.procedural import GENERATORS
+
+    ap.add_argument("--category", default="mug", choices=tuple(GENERATORS))
     ap.add_argument("--seed", type=int, default=987654)
     a = ap.parse_args(argv)
     paths = write_demo(a.folder, demo_scene(a.category, a.seed))

@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category to annotate (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category to annotate (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base, annotate_source, sim)"),
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table of the augment stage (procedural mode)"),
     out: str = typer.Option("artifacts/annotate_source", help="output root; writes <out>/<category>/ atomically"),
@@ -14,12 +14,12 @@ def main(
     """Make artifacts/annotate_source/<category>: source_grasps.parquet, source.h5, mesh.ply, metrics.json, grasps.png, grasps.mcap."""
     from pathlib import Path
 
-    from fgcore.config import from_dict, load_params, load_stage, require_category
+    from fgcore.config import from_dict, load_params, load_stage
     from fgcore.labelling.source import AnnotateSourceConfig, annotate_source, write_source
     from fgcore.sim.config import SimConfig
 
-    require_category(category)
     base, cfg = load_stage(params, "annotate_source", AnnotateSourceConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     sim = from_dict(SimConfig, load_params(params).get("sim"), "sim")
     labels = annotate_source(category, base, cfg, sim, objects)
     write_source(labels, category, Path(out) / category, cfg, sim)

@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category to fit (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category to fit (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base and fit_primitives)"),
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table from `augment`"),
     out: str = typer.Option("", help="output folder (default artifacts/fit_primitives/<category>; replaced atomically)"),
@@ -17,4 +17,5 @@ def main(
     from fgcore.primitives.pipeline import run_fit_primitives
 
     base, cfg = load_stage(params, "fit_primitives", FitPrimitivesConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     run_fit_primitives(base, cfg, category, objects, out or f"artifacts/fit_primitives/{category}")

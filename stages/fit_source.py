@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base, fit_source, sim)"),
     source: str = typer.Option("artifacts/annotate_source", help="annotate_source root (<source>/<category>/source_grasps.parquet, mesh.ply)"),
     completion: str = typer.Option("artifacts/train_completion", help="train_completion root (<completion>/<category>/model.pt)"),
@@ -16,11 +16,11 @@ def main(
     """Make artifacts/fit_source/<category>: nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap."""
     from pathlib import Path
 
-    from fgcore.config import from_dict, load_params, load_stage, require_category
+    from fgcore.config import from_dict, load_params, load_stage
     from fgcore.nsgf.source import FitSourceConfig, run_fit_source
     from fgcore.sim.config import SimConfig
 
-    require_category(category)
     base, cfg = load_stage(params, "fit_source", FitSourceConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     sim = from_dict(SimConfig, load_params(params).get("sim"), "sim") if simulate else None
     run_fit_source(category, base, cfg, sim, Path(source) / category, Path(completion) / category / "model.pt", Path(out) / category)

@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category to run (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category to run (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base, train_completion, infer_geometry)"),
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table (true meshes for metrics)"),
     views: str = typer.Option("artifacts/render/views.mcap", help="views recording; its test-split views are used"),
@@ -18,12 +18,12 @@ def main(
     from pathlib import Path
 
     from fgcore.artifacts import atomic_dir, require
-    from fgcore.config import load_stage, require_category
+    from fgcore.config import load_stage
     from fgcore.geometry.config import InferGeometryConfig, TrainCompletionConfig
     from fgcore.geometry.infer import run_stage
 
-    require_category(category)
     base, cfg = load_stage(params, "infer_geometry", InferGeometryConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     _, comp_cfg = load_stage(params, "train_completion", TrainCompletionConfig)
     pose_path = require(Path(models) / "train_pose" / category / "model.pt", "train_pose")
     comp_path = require(Path(models) / "train_completion" / category / "model.pt", "train_completion")

@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category to train (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category to train (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base and train_completion)"),
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table of the augment stage"),
     views: str = typer.Option("artifacts/render/views.mcap", help="views recording of the render stage"),
@@ -18,12 +18,12 @@ def main(
     from pathlib import Path
 
     from fgcore.artifacts import atomic_dir, require
-    from fgcore.config import load_stage, require_category
+    from fgcore.config import load_stage
     from fgcore.geometry.config import TrainCompletionConfig
     from fgcore.geometry.train import run_train_completion
 
-    require_category(category)
     base, cfg = load_stage(params, "train_completion", TrainCompletionConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     pose_path = require(pose_model.format(category=category), "train_pose")
     require(objects, "augment"), require(views, "render")
     with atomic_dir(Path(out) / category) as tmp:

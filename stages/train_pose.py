@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category to train (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category to train (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base and train_pose)"),
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table of the augment stage"),
     views: str = typer.Option("artifacts/render/views.mcap", help="views recording of the render stage"),
@@ -17,12 +17,12 @@ def main(
     from pathlib import Path
 
     from fgcore.artifacts import atomic_dir, require
-    from fgcore.config import load_stage, require_category
+    from fgcore.config import load_stage
     from fgcore.geometry.config import TrainPoseConfig
     from fgcore.geometry.train import run_train_pose
 
-    require_category(category)
     base, cfg = load_stage(params, "train_pose", TrainPoseConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     require(objects, "augment"), require(views, "render")
     with atomic_dir(Path(out) / category) as tmp:
         run_train_pose(base, cfg, category, objects, views, tmp, root=root)

@@ -6,7 +6,7 @@ import typer
 
 
 def main(
-    category: str = typer.Option(..., help="category to train (mug, bowl, bottle)"),
+    category: str = typer.Option(..., help="category to train (a name under params.yaml categories)"),
     params: str = typer.Option("params.yaml", help="params file (sections base and train_segmentation)"),
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table from `augment` (keypoints)"),
     fit: str = typer.Option("", help="fit_primitives folder (default artifacts/fit_primitives/<category>)"),
@@ -18,6 +18,7 @@ def main(
     from fgcore.primitives.pipeline import run_train_segmentation
 
     base, cfg = load_stage(params, "train_segmentation", TrainSegmentationConfig)
+    base.category(category)  # an unknown name is a one-line error naming the registry
     run_train_segmentation(
         base, cfg, category, objects, fit or f"artifacts/fit_primitives/{category}", out or f"artifacts/train_segmentation/{category}"
     )

@@ -95,6 +95,8 @@ def _missing_fields(obj, data, key: str) -> list[str]:
     """Dotted names of the fields of the config ``obj`` that ``data`` (a params mapping) lacks."""
     out = []
     for f in dataclasses.fields(obj):
+        if "section" in f.metadata:  # filled from another section (base.registry <- categories)
+            continue
         value = getattr(obj, f.name)
         if not isinstance(data, dict) or f.name not in data:
             out.append(f"{key}.{f.name}")
@@ -114,9 +116,17 @@ def test_code_defaults_equal_params_yaml(section):
     spells every setting (none lives only in code) with the value the code would use."""
     cls = section_class(section)
     data = load_params(ROOT / "params.yaml")[section]
+    if section == "categories":  # a mapping name -> Category: the built-ins, every field spelt
+        from fgcore.categories import BUILTIN, load_registry
+
+        assert list(data) == list(BUILTIN)
+        for name, spec in BUILTIN.items():
+            assert _missing_fields(spec, data[name], f"categories.{name}") == []
+        assert load_registry(data) == BUILTIN
+        return
     assert _missing_fields(cls(), data, section) == []
     loaded = from_dict(cls, data, section)
-    diffs = [f.name for f in dataclasses.fields(cls) if getattr(loaded, f.name) != getattr(cls(), f.name)]
+    diffs = [f.name for f in dataclasses.fields(cls) if getattr(loaded, f.name) != getattr(cls(), f.name) and "section" not in f.metadata]
     assert diffs == [], f"{section}: params.yaml and the code's defaults disagree on {diffs}"
 
 

@@ -96,4 +96,10 @@ def test_stage_params_are_the_sections_its_driver_reads(name):
         fn = call.func.id if isinstance(call.func, ast.Name) else call.func.attr if isinstance(call.func, ast.Attribute) else ""
         args = call.args[1:2] if fn == "load_stage" else call.args[:1] if fn == "get" else []
         read |= {a.value for a in args if isinstance(a, ast.Constant) and a.value in SECTIONS}
-    assert read - {"base"} == {p for p in listed if not p.startswith("base.")}, f"{name}: params deps != sections read"
+    registry = {p for p in listed if p.split(".")[0] == "categories"}
+    per_category = "matrix" in _stages()[name]
+    assert registry == ({"categories.${item.category}"} if per_category else {"categories"}), (
+        f"{name}: every stage reads the category registry (load_base): list its own entry "
+        "(categories.${item.category}) in a per-category stage, else all of categories")
+    others = {p for p in listed if not p.startswith("base.")} - registry
+    assert read - {"base"} == others, f"{name}: params deps != sections read"

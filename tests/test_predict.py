@@ -190,7 +190,7 @@ def test_bundle_errors_name_the_file_and_target(tmp_path):
     (tmp_path / "train_pose" / "mug").mkdir(parents=True)
     (tmp_path / "train_pose" / "mug" / "model.pt").write_bytes(b"x")
     _err(lambda: Bundle(tmp_path).require("mug"), "train_completion/mug/model.pt", "dvc repro train_completion@mug")
-    _err(lambda: Bundle(tmp_path).require("teapot"), "unknown category 'teapot'")
+    _err(lambda: Bundle(tmp_path).require("teapot"), "train_pose/teapot/model.pt")  # unknown names: predict() and the CLI
 
 
 def test_settings_reject_unknown_keys(tmp_path):
@@ -218,7 +218,8 @@ def test_cli_bad_inputs_exit_2_with_one_line(scene, tmp_path):
     base = ["predict", "--out", str(tmp_path / "out"), "--params", str(ROOT / "params.yaml")]
     cases = [
         (["--category", "teapot", "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"])], "unknown category"),
-        (["--category", "mug", "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"]), "--bundle", str(tmp_path / "nobundle")], "bundle folder not found"),
+        (["--category", "mug", "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"]), "--bundle", str(tmp_path / "nobundle")],
+         "bundle folder not found"),
         (["--category", "mug", "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"]), "--bundle", str(tmp_path)], "dvc repro train_pose@mug"),
     ]
     fake = tmp_path / "fake_bundle"  # all files present (contents are not read before the observation is checked)
@@ -229,9 +230,12 @@ def test_cli_bad_inputs_exit_2_with_one_line(scene, tmp_path):
     small = write_files(tmp_path / "small", depth, mask & (np.cumsum(mask.reshape(-1)).reshape(mask.shape) <= 40))
     bad_k = write_files(tmp_path / "bad_k", depth, w=W + 16)
     cases += [
-        (["--category", "mug", "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"]), "--mask", str(f["mask"]), "--bundle", str(fake)], "mask is empty"),
-        (["--category", "mug", "--depth", str(small["depth"]), "--intrinsics", str(small["intrinsics"]), "--mask", str(small["mask"]), "--bundle", str(fake)], "40 pixels"),
-        (["--category", "mug", "--depth", str(bad_k["depth"]), "--intrinsics", str(bad_k["intrinsics"]), "--bundle", str(fake)], "does not match the depth image"),
+        (["--category", "mug", "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"]), "--mask", str(f["mask"]), "--bundle", str(fake)],
+         "mask is empty"),
+        (["--category", "mug", "--depth", str(small["depth"]), "--intrinsics", str(small["intrinsics"]), "--mask", str(small["mask"]),
+          "--bundle", str(fake)], "40 pixels"),
+        (["--category", "mug", "--depth", str(bad_k["depth"]), "--intrinsics", str(bad_k["intrinsics"]), "--bundle", str(fake)],
+         "does not match the depth image"),
         (["--category", "mug", "--depth", str(ok["depth"]), "--bundle", str(fake)], "--intrinsics is required"),
     ]
     for extra, msg in cases:
@@ -292,7 +296,8 @@ def build_tiny_bundle(root: Path, category: str = "mug", verbose: bool = False) 
         ("render", lambda: render.main(**_render_kwargs(render, p, a))),
         ("train_pose", lambda: train_pose.main(category=category, params=p, objects=objects, views=views, root=str(root), out=str(a / "train_pose"))),
         ("train_completion", lambda: train_completion.main(category=category, params=p, objects=objects, views=views,
-                                                           pose_model=str(a / "train_pose" / "{category}" / "model.pt"), root=str(root), out=str(a / "train_completion"))),
+                                                           pose_model=str(a / "train_pose" / "{category}" / "model.pt"), root=str(root),
+                                                           out=str(a / "train_completion"))),
         ("fit_primitives", lambda: fit_primitives.main(category=category, params=p, objects=objects, out=str(a / "fit_primitives" / category))),
         ("train_segmentation", lambda: train_segmentation.main(category=category, params=p, objects=objects,
                                                                fit=str(a / "fit_primitives" / category), out=str(a / "train_segmentation" / category))),

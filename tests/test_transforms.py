@@ -20,9 +20,12 @@ def test_invert_round_trip():
 
 def test_is_rigid_rejects_bad():
     T = make_transform(rotation_about_z(0.3), [1, 2, 3])
-    bad_nan = T.copy(); bad_nan[0, 0] = np.nan
-    bad_scale = T.copy(); bad_scale[:3, :3] *= 2
-    mirror = T.copy(); mirror[:3, 0] *= -1
+    bad_nan = T.copy()
+    bad_nan[0, 0] = np.nan
+    bad_scale = T.copy()
+    bad_scale[:3, :3] *= 2
+    mirror = T.copy()
+    mirror[:3, 0] *= -1
     assert is_rigid(np.stack([T, bad_nan, bad_scale, mirror])).tolist() == [True, False, False, False]
 
 

@@ -30,9 +30,15 @@ BOTTLE_VARIANTS: tuple[tuple[float, float], ...] = ((1.0, 0.7), (1.0, 0.8), (1.0
 """(taper, stretch) pairs for bottles (stretch only)."""
 
 
-def variants(category: str) -> tuple[tuple[float, float], ...]:
-    """The (taper, stretch) augmentation variants of a category (without the original)."""
-    return BOTTLE_VARIANTS if category == "bottle" else MUG_BOWL_VARIANTS
+VARIANTS: dict[str, tuple[tuple[float, float], ...]] = {
+    "taper_stretch": MUG_BOWL_VARIANTS, "stretch": BOTTLE_VARIANTS, "none": (),
+}
+"""The registry's ``variants`` families (TransGrasp: mugs and bowls taper_stretch, bottles stretch)."""
+
+
+def variants(family: str) -> tuple[tuple[float, float], ...]:
+    """The (taper, stretch) variants of an augmentation ``family`` (without the original)."""
+    return VARIANTS[family]
 
 
 def variant_name(taper: float, stretch: float) -> str:

@@ -13,10 +13,12 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import logging
 import time
 from collections import Counter
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, Iterator
 
@@ -25,11 +27,13 @@ import trimesh
 from tqdm import tqdm
 
 from fgcore.artifacts import atomic_dir, write_json, write_table
+from fgcore.categories import BUILTIN, Category
 from fgcore.config import BaseConfig, rng
 from fgcore.dataset import augment as aug
 from fgcore.dataset import loaders, procedural
 from fgcore.dataset.canonical import canonicalize, detect_handle_axis
-from fgcore.dataset.config import AugmentConfig
+from fgcore.dataset.config import AugmentConfig, n_base_of
+from fgcore.errors import ConfigError
 from fgcore.dataset.objects import OBJECTS_SCHEMA
 from fgcore.dataset.repair import repair
 from fgcore.dataset.shapes import canonical_order
@@ -51,42 +55,68 @@ class BaseShape:
     rejection: str | None
 
 
-def procedural_shapes(base: BaseConfig, cfg: AugmentConfig) -> Iterator[BaseShape]:
-    """Generated base shapes, seeded per (category, index)."""
-    seg = {"mug": cfg.segments, "bowl": cfg.segments * 4 // 3, "bottle": cfg.segments * 4 // 3}
-    builders = {"mug": (procedural.sample_mug_params, procedural.build_mug),
-                "bowl": (procedural.sample_bowl_params, procedural.build_bowl),
-                "bottle": (procedural.sample_bottle_params, procedural.build_bottle)}
-    for category in base.categories:
-        sample, build = builders[category]
-        for i in range(getattr(cfg.n_base, category)):
-            params = sample(rng(base, STAGE, category, i), tuple(getattr(cfg.size_ranges, category)))
-            g = build(params, seg[category])
+def procedural_shapes(base: BaseConfig, cfg: AugmentConfig, categories: tuple[str, ...]) -> Iterator[BaseShape]:
+    """Generated base shapes of ``categories`` (the registry's ``generator``), seeded per
+    (category, index), sized in the registry's ``size``."""
+    for category in categories:
+        spec = base.category(category)
+        if spec.generator not in procedural.BUILDERS:
+            raise ConfigError(f"categories.{category}.generator: {spec.generator!r} is not a procedural generator "
+                              f"(known: {', '.join(procedural.BUILDERS)}); give the category a mesh_folder "
+                              "or use augment.source shapenet / acronym")
+        builder = procedural.BUILDERS[spec.generator]
+        for i in range(n_base_of(cfg, category, procedural=True)):
+            params = builder.sample(rng(base, STAGE, category, i), tuple(spec.size))
+            g = builder.build(params, builder.segments(cfg.segments))
             fixed = repair(g.mesh)
             yield BaseShape(f"{category}_{i:03d}", category, "procedural", fixed.mesh, g.keypoints, fixed.actions, fixed.rejection)
 
 
-def real_shapes(base: BaseConfig, cfg: AugmentConfig) -> Iterator[BaseShape]:
-    """ShapeNet or ACRONYM base shapes: repaired, canonicalised (mug handle to +x), metric."""
-    limit = {c: getattr(cfg.n_base, c) for c in base.categories}
-    it = (loaders.iter_shapenet if cfg.source == "shapenet" else loaders.iter_acronym)(
-        cfg.root, base.categories, limit, cfg.up_axes)
+def source_meshes(base: BaseConfig, cfg: AugmentConfig, categories: tuple[str, ...], source: str,
+                  root: str | Path = ".") -> Iterator[loaders.SourceMesh]:
+    """The real meshes of ``categories`` from ``source`` (shapenet | acronym | folder)."""
+    limit = {c: n_base_of(cfg, c, procedural=False) for c in categories}
+    if source == "shapenet":
+        return loaders.iter_shapenet(cfg.root, categories, limit, cfg.up_axes, base.registry)
+    if source == "acronym":
+        return loaders.iter_acronym(cfg.root, categories, limit, cfg.up_axes, base.registry)
+    return itertools.chain.from_iterable(
+        loaders.iter_folder(c, base.category(c), limit[c], cfg.up_axes, root) for c in categories)
+
+
+def real_shapes(base: BaseConfig, cfg: AugmentConfig, sources: Iterable[loaders.SourceMesh]) -> Iterator[BaseShape]:
+    """Real base shapes: repaired, canonicalised (handle to +x where the registry says ``front:
+    handle``), metric (ShapeNet and mesh-folder meshes scaled into the category's ``size``)."""
     seen: Counter = Counter()
-    for src in it:
-        stem = f"{src.category}_{cfg.source}_{src.model_id}"
+    for src in sources:
+        spec = base.category(src.category)
+        stem = f"{src.category}_{src.source}_{src.model_id}"
         seen[stem] += 1
         name = stem if seen[stem] == 1 else f"{stem}_{seen[stem] - 1}"
         fixed = repair(src.mesh, remesh_resolution=cfg.remesh_resolution)
         if fixed.mesh is None:
-            yield BaseShape(name, src.category, cfg.source, None, {}, fixed.actions, fixed.rejection)
+            yield BaseShape(name, src.category, src.source, None, {}, fixed.actions, fixed.rejection)
             continue
-        front = detect_handle_axis(fixed.mesh, src.up_axis) if src.category == "mug" else None
+        front = detect_handle_axis(fixed.mesh, src.up_axis) if spec.front == "handle" else None
         mesh, _ = canonicalize(fixed.mesh, src.up_axis, front)
-        if cfg.source == "shapenet":
-            mesh, _ = loaders.scale_to_size(mesh, src.category, getattr(cfg.size_ranges, src.category),
-                                            rng(base, STAGE, "size", src.key))
+        if src.source in ("shapenet", "folder"):
+            mesh, _ = loaders.scale_to_size(mesh, spec.size_measure, spec.size, rng(base, STAGE, "size", src.key))
             mesh, _ = canonicalize(mesh, "z")
-        yield BaseShape(name, src.category, cfg.source, mesh, {}, fixed.actions, None)
+        yield BaseShape(name, src.category, src.source, mesh, {}, fixed.actions, None)
+
+
+def base_shapes(base: BaseConfig, cfg: AugmentConfig, root: str | Path = ".") -> Iterator[BaseShape]:
+    """Every base shape of ``base.categories``: from ``augment.source``, except categories with a
+    registry ``mesh_folder``, which come from their folder (after the others)."""
+    folder = tuple(c for c in base.categories if base.category(c).mesh_folder)
+    others = tuple(c for c in base.categories if c not in folder)
+    if others:
+        if cfg.source == "procedural":
+            yield from procedural_shapes(base, cfg, others)
+        else:
+            yield from real_shapes(base, cfg, source_meshes(base, cfg, others, cfg.source))
+    if folder:
+        yield from real_shapes(base, cfg, source_meshes(base, cfg, folder, "folder", root))
 
 
 def _float32(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
@@ -111,14 +141,14 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
     """
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
-    shapes_it = procedural_shapes(base, cfg) if cfg.source == "procedural" else real_shapes(base, cfg)
+    shapes_it = base_shapes(base, cfg)
     with atomic_dir(out_dir) as tmp:
         bases = list(tqdm(shapes_it, desc="base shapes", unit="shape", leave=False))
         splits: dict[str, str] = {}
         for category in base.categories:
             names = [b.name for b in bases if b.category == category and b.mesh is not None]
             splits.update(aug.split_base_shapes(names, cfg.test_fraction, rng(base, STAGE, "split", category)))
-        rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes")
+        rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes", base.registry)
         write_table({f.name: [r[f.name] for r in rows] for f in OBJECTS_SCHEMA}, OBJECTS_SCHEMA, tmp / "objects.parquet")
         metrics = _metrics(rows, bases)
         write_json(metrics, tmp / "metrics.json")
@@ -129,8 +159,9 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
 
 
 def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentConfig, mesh_dir: Path,
-                   final_dir: Path) -> tuple[list[dict[str, Any]], dict[str, trimesh.Trimesh]]:
-    """Write every variant of every accepted base shape as PLY into ``mesh_dir``.
+                   final_dir: Path, registry: Mapping[str, Category] = BUILTIN) -> tuple[list[dict[str, Any]], dict[str, trimesh.Trimesh]]:
+    """Write every variant (the registry's ``variants`` family) of every accepted base shape as PLY
+    into ``mesh_dir``.
 
     Returns the objects.parquet rows (rejected base shapes included; ``mesh_path`` under
     ``final_dir``) and {object_id: mesh} of the written meshes.
@@ -142,7 +173,8 @@ def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentC
         if b.mesh is None:
             rows.append(_row(b, "orig", 1.0, 1.0, None, None, None, {}))
             continue
-        for taper, stretch in [(1.0, 1.0)] + (list(aug.variants(b.category)) if cfg.augment else []):
+        family = registry[b.category].variants
+        for taper, stretch in [(1.0, 1.0)] + (list(aug.variants(family)) if cfg.augment else []):
             mesh, kp = aug.augment(b.mesh, taper, stretch, b.keypoints)
             mesh = _float32(canonical_order(mesh))
             name = aug.variant_name(taper, stretch)

@@ -148,7 +148,7 @@ def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float
     q = _u(rng, 0.78, 0.9) if rng.random() < 0.5 else _u(rng, 1.1, 1.25)
     p["radius_bottom"], p["radius_top"] = 2 * R / (1 + q), 2 * R * q / (1 + q)
     p["bulge"] = _u(rng, -0.1, -0.04) if rng.random() < 0.4 else _u(rng, 0.05, 0.12)
-    p["wall"] = w = _u(rng, 0.0025, 0.007)
+    p["wall"] = _u(rng, 0.0025, 0.007)
     p["bottom"] = tb = _u(rng, 0.004, 0.014)
     p["base_fillet"] = _u(rng, 0.002, 0.007)
     p["base_recess"] = _u(rng, 0.0012, min(0.003, tb - 0.0025)) if rng.random() < 0.5 else 0.0
@@ -354,6 +354,31 @@ def bottle(rng: np.random.Generator, height_range: tuple[float, float] = BOTTLE_
 
 
 GENERATORS: dict[str, Callable[..., Generated]] = {"mug": mug, "bowl": bowl, "bottle": bottle}
+"""Generator name (a registry entry's ``generator``) -> ``f(rng, size_range) -> Generated``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Builder:
+    """A generator in two steps, as the augment stage uses it: parameters, then the mesh."""
+
+    sample: Callable[..., dict[str, Any]]
+    """``sample(rng, size_range) -> params``."""
+    build: Callable[..., Generated]
+    """``build(params, segments) -> Generated``."""
+    segments_num: int = 1
+    segments_den: int = 1
+    """The body gets ``augment.segments * num // den`` facets around its axis."""
+
+    def segments(self, base_segments: int) -> int:
+        return base_segments * self.segments_num // self.segments_den
+
+
+BUILDERS: dict[str, Builder] = {
+    "mug": Builder(sample_mug_params, build_mug),
+    "bowl": Builder(sample_bowl_params, build_bowl, 4, 3),
+    "bottle": Builder(sample_bottle_params, build_bottle, 4, 3),
+}
+"""Generator name -> its two-step builder (``fgcore.dataset.pipeline.procedural_shapes``)."""
 
 
 def generate(category: str, rng: np.random.Generator, size_range: tuple[float, float] | None = None) -> Generated:

@@ -60,7 +60,8 @@ def _view_poses(views_index: pa.Table) -> dict[str, tuple[np.ndarray, np.ndarray
     return {v: (a, b) for v, a, b in zip(ids, Twc, Two)}
 
 
-def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner, category: str, transfer_dir: Path, objects: pa.Table, poses: dict) -> list[dict]:
+def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner, category: str, transfer_dir: Path,
+                      objects: pa.Table, poses: dict) -> list[dict]:
     """Rows of ``evaluation/v1`` for every target, method and mode of one category."""
     from fgcore.dataset.objects import load_mesh
     from fgcore.artifacts import safe_name
@@ -119,7 +120,8 @@ def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: P
         write_table(table, EVAL_SCHEMA, tmp / "results.parquet")
         write_json(summary, tmp / "metrics.json")
         report = ["# FuncGrasp evaluation (simulation, true meshes)", ""]
-        for mode, title in (("executed", "Executed through the estimated pose (as a robot would)"), ("canonical", "Canonical frame (transfer quality without pose error)")):
+        for mode, title in (("executed", "Executed through the estimated pose (as a robot would)"),
+                            ("canonical", "Canonical frame (transfer quality without pose error)")):
             if mode in cfg.modes:
                 report.append(markdown_table(summary, mode, tuple(base.categories), title))
         (tmp / "report.md").write_text("\n".join(report))

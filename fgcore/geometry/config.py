@@ -26,7 +26,8 @@ class SynthViewsConfig:
         check(self.views_per_object >= 0, "views_per_object", "must be >= 0")
         check(self.test_views_per_object >= 1, "test_views_per_object", "must be >= 1")
         check(len(self.distance_range) == 2 and 0 < self.distance_range[0] <= self.distance_range[1], "distance_range", "must be [lo, hi] > 0")
-        check(len(self.elevation_deg_range) == 2 and 0 < self.elevation_deg_range[0] <= self.elevation_deg_range[1] < 90, "elevation_deg_range", "must be [lo, hi] in (0, 90)")
+        check(len(self.elevation_deg_range) == 2 and 0 < self.elevation_deg_range[0] <= self.elevation_deg_range[1] < 90,
+              "elevation_deg_range", "must be [lo, hi] in (0, 90)")
         check(self.depth_noise >= 0, "depth_noise", "must be >= 0")
 
 
@@ -130,7 +131,8 @@ class TrainCompletionConfig:
         check(self.point_weight >= 0, "point_weight", "must be >= 0")
         check(self.n_near >= 0 and self.n_uniform >= 100, "n_uniform", "n_uniform must be >= 100 and n_near >= 0")
         check(self.near_sigma > 0, "near_sigma", "must be > 0")
-        check(len(self.variants) >= 1 and set(self.variants) <= {"truth", "estimated", "perturbed"}, "variants", "must be a non-empty subset of [truth, estimated, perturbed]")
+        check(len(self.variants) >= 1 and set(self.variants) <= {"truth", "estimated", "perturbed"}, "variants",
+              "must be a non-empty subset of [truth, estimated, perturbed]")
 
 
 @dataclass(frozen=True)

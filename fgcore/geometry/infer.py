@@ -106,8 +106,11 @@ def save_figure(path: Path, items: list[tuple]) -> None:
 
 
 def run_infer_geometry(views: list, true_meshes: dict, pose_model, completion_model, cfg: InferGeometryConfig,
-                       category: str, out_dir: Path, res: int, trunc: float, n_points: int, rel_root: Path | None = None) -> dict:
+                       category: str, out_dir: Path, res: int, trunc: float, n_points: int, rel_root: Path | None = None,
+                       symmetric: bool | None = None) -> dict:
     """Infer every view; write the artifacts listed in the module docstring into ``out_dir``.
+
+    ``symmetric``: compare poses by the up axis only (default: the built-in registry's entry).
 
     ``true_meshes``: {object_id: canonical mesh} for the metrics (views of other objects get none).
     ``rel_root``: paths in the table are relative to it (the repo root) when given.
@@ -121,7 +124,7 @@ def run_infer_geometry(views: list, true_meshes: dict, pose_model, completion_mo
     (out_dir / "fields").mkdir(parents=True, exist_ok=True)
     rel = (lambda p: str(p.relative_to(rel_root))) if rel_root is not None else str
     rows, failures, fig_items, oracle = [], {}, [], []
-    sym = is_symmetric(category)
+    sym = is_symmetric(category) if symmetric is None else symmetric
     scene = SceneWriter(out_dir / "scene.mcap", metadata={"category": category, "frame": "camera"})
     for k, view in enumerate(tqdm(views, desc=f"infer_geometry {category}", mininterval=5)):
         row = {f.name: None for f in GEOMETRY_SCHEMA}
@@ -226,7 +229,8 @@ def run_stage(base, cfg: InferGeometryConfig, comp_cfg, category: str, objects_p
     if cfg.max_views:
         views = views[: cfg.max_views]
     metrics = run_infer_geometry(views, {o.object_id: o.mesh for o in test}, pose_model, comp_model, cfg, category, tmp_dir,
-                                 int(ccfg["resolution"]), float(ccfg["trunc_voxels"]), int(pose_blob["config"]["n_points"]))
+                                 int(ccfg["resolution"]), float(ccfg["trunc_voxels"]), int(pose_blob["config"]["n_points"]),
+                                 symmetric=base.category(category).symmetric)
     metrics["views_source"] = source
     write_json(metrics, tmp_dir / "metrics.json")
     _relocate(tmp_dir, final_dir)

@@ -14,6 +14,7 @@ rotation. The pose maps metric canonical points into the camera: ``x_cam = R x_c
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,13 +22,10 @@ import torch
 from torch import nn
 
 from fgcore import transforms as tf
+from fgcore.categories import BUILTIN, Category
 from fgcore.errors import FuncGraspError
 
 log = logging.getLogger(__name__)
-
-SYMMETRIC = {"mug": False, "bowl": True, "bottle": True}
-"""Categories whose rotation about the canonical z axis is ambiguous."""
-
 
 class BadViewError(FuncGraspError):
     """A view the geometry cannot use; ``reason`` is a short key for counting failures."""
@@ -37,9 +35,11 @@ class BadViewError(FuncGraspError):
         self.reason = reason
 
 
-def is_symmetric(category: str) -> bool:
-    """True for categories compared only by their up axis (bowl, bottle); unknown ones are not."""
-    return SYMMETRIC.get(category, False)
+def is_symmetric(category: str, registry: Mapping[str, Category] | None = None) -> bool:
+    """The registry's ``symmetric`` (rotation about the canonical z axis is ambiguous: compared
+    only by the up axis); ``registry`` None: the built-ins; a category not in it is not."""
+    spec = (BUILTIN if registry is None else registry).get(category)
+    return bool(spec is not None and spec.symmetric)
 
 
 class PoseNet(nn.Module):

@@ -2,8 +2,8 @@
 
 No training shape comes from these meshes (the default dataset is procedural), so this measures
 how the procedural categories transfer to real objects. Meshes are scaled to metres by their h5
-``object/scale``, canonicalised with the dataset's ``canonicalize`` (up axes from
-``../shared/data/README.md``: mugs and the bowl z, the bottle y; a mug's handle found by
+``object/scale``, canonicalised with the dataset's ``canonicalize`` (the registry's up axes,
+as ``../shared/data/README.md``: mugs and the bowl z, the bottle y; a mug's handle found by
 ``detect_handle_axis``), rendered from table-top cameras like the render stage's, and run
 through ``run_infer_geometry`` exactly like the test views.
 """
@@ -16,23 +16,25 @@ import numpy as np
 
 from fgcore.geometry.data import DEFAULT_K, make_record, synthetic_views
 
-UP_AXES = {"mug": "z", "bowl": "z", "bottle": "y"}
-"""Up axis of each category's ACRONYM meshes (checked by ray casting, data/README.md)."""
-
-
-def acronym_objects(acronym_dir: str | Path) -> dict[str, list]:
-    """{category: [ObjectRecord]} of the canonicalised meshes of every grasps/*.h5 file."""
+def acronym_objects(acronym_dir: str | Path, registry=None) -> dict[str, list]:
+    """{category: [ObjectRecord]} of the canonicalised meshes of every grasps/*.h5 file whose
+    prefix is a registry ``acronym_prefix`` (up axis and handle from the registry; default the
+    built-ins)."""
     from fgcore.acronym import load_acronym_mesh
+    from fgcore.categories import BUILTIN, by_acronym_prefix
     from fgcore.dataset.canonical import canonicalize, detect_handle_axis
 
+    registry = BUILTIN if registry is None else registry
+    prefixes = by_acronym_prefix(registry)
     out: dict[str, list] = {}
     for h5 in sorted(Path(acronym_dir, "grasps").glob("*.h5")):
-        cat = h5.name.split("_")[0].lower()
-        if cat not in UP_AXES:
+        cat = prefixes.get(h5.name.split("_")[0])
+        if cat is None:
             continue
+        spec = registry[cat]
         mesh = load_acronym_mesh(h5)
-        front = detect_handle_axis(mesh, UP_AXES[cat]) if cat == "mug" else None
-        canon, _ = canonicalize(mesh, UP_AXES[cat], front)
+        front = detect_handle_axis(mesh, spec.up_axis) if spec.front == "handle" else None
+        canon, _ = canonicalize(mesh, spec.up_axis, front)
         out.setdefault(cat, []).append(make_record(h5.name.split("_")[1][:8], canon))
     return out
 

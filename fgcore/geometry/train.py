@@ -93,7 +93,7 @@ def run_train_pose(base: BaseConfig, cfg: TrainPoseConfig, category: str, object
     del test_views
     t_data = time.perf_counter() - t0
     log.info("train_pose %s: %d train views (%s), %d test views (%s)", category, len(train), train_src, len(test), test_src)
-    sym = gpose.is_symmetric(category)
+    sym = gpose.is_symmetric(category, base.registry)
     t0 = time.perf_counter()
     live = _live(out_dir)
     model = gpose.train_pose_net(train, sym, stage_seed(base, "train_pose", category), cfg.iterations, cfg.batch_size,

@@ -105,8 +105,8 @@ def sample_antipodal(mesh, n: int, rng: np.random.Generator, config: AntipodalCo
     """``n`` antipodal grasp candidates on ``mesh`` (object frame, metres).
 
     Per contact pair, the first of ``config.rolls`` random rolls whose hand is collision-free is
-    kept: three rays towards the palm must pass (``_rays_free``), and then ``is_free(T (K, 4, 4), widths (K,)) -> (K,) bool`` if given (``label_mesh`` passes the
-    simulator's exact start check).
+    kept: three rays towards the palm must pass (``_rays_free``), and then ``is_free(T (K, 4, 4), widths (K,)) -> (K,) bool``
+    if given (``label_mesh`` passes the simulator's exact start check).
 
     Returns
     -------
@@ -174,7 +174,10 @@ def _rays_free(mesh, T: np.ndarray, w: np.ndarray) -> np.ndarray:
     origins, dirs, limits, lo = [centre], [-a], [0.15], [0.03]
     for side in (-1.0, 1.0):
         tip = T[:, :3, 3] + gripper.FINGERTIP_Z * a + side * (0.5 * w + 0.015)[:, None] * T[:, :3, 0]
-        origins.append(tip); dirs.append(-a); limits.append(0.054); lo.append(0.0)
+        origins.append(tip)
+        dirs.append(-a)
+        limits.append(0.054)
+        lo.append(0.0)
     o, d = np.concatenate(origins), np.concatenate(dirs)
     lim = np.repeat(limits, n)
     low = np.repeat(lo, n)
@@ -222,7 +225,9 @@ def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=N
         idx = np.flatnonzero(free)[:want]
         if len(idx):
             res = run_trials(mesh, T[idx], None if open_start else w[idx], sim_config, runner, progress=progress)
-            Ts.append(T[idx]); ws.append(w[idx]); rs.extend(res)
+            Ts.append(T[idx])
+            ws.append(w[idx])
+            rs.extend(res)
             have += len(idx)
         if have >= n:
             break

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,31 +31,18 @@ from fgcore.sim.config import SimConfig
 log = logging.getLogger(__name__)
 
 
-TRANSGRASP_SOURCES = {
-    "mug": "../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5",
-    "bowl": "../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5",
-    "bottle": "../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5",
-}
-"""The ACRONYM files of TransGrasp's three source objects (paper Sec. IV), relative to the root."""
-
-
 @dataclass(frozen=True)
 class AnnotateSourceConfig:
     """params.yaml ``annotate_source``."""
 
     mode: str = "procedural"
-    """"procedural" (first train object of artifacts/augment, our labeller) or "acronym"."""
+    """"procedural" (first train object of artifacts/augment, our labeller) or "acronym" (the
+    registry's ``acronym_source`` h5 of the category, in its ``up_axis``, handle to +x where
+    ``front: handle``)."""
     n_grasps: int = 1500
     """Antipodal candidates labelled per source object (procedural mode)."""
     labels: str = "flex"
     """acronym mode: "flex" keeps ACRONYM's labels, "sim" re-labels with our simulator."""
-    acronym_files: dict = field(default_factory=lambda: dict(TRANSGRASP_SOURCES))
-    """acronym mode: {category: path of the ACRONYM h5}, relative to the repository root
-    (default: the TransGrasp source objects in ``../shared/data/acronym``)."""
-    up_axes: dict = field(default_factory=lambda: {"mug": "z", "bowl": "z", "bottle": "y"})
-    """acronym mode: {category: the mesh axis that points up}."""
-    front_axes: dict = field(default_factory=lambda: {"mug": "auto"})
-    """acronym mode: {category: source axis that becomes +x, or "auto" (mug handle detection)}."""
     antipodal: AntipodalConfig = AntipodalConfig()
     """Antipodal sampler settings."""
     open_start: bool = True
@@ -107,23 +94,20 @@ def _procedural(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, sim:
                         "antipodal_sim", {"source_file": str(objects), **stats})
 
 
-def _acronym(category: str, cfg: AnnotateSourceConfig, sim: SimConfig) -> SourceLabels:
+def _acronym(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, sim: SimConfig) -> SourceLabels:
     from fgcore.acronym import load_acronym_mesh, read_acronym
     from fgcore.dataset.canonical import canonicalize, detect_handle_axis
     from fgcore.labelling.width import contact_widths
     from fgcore.sim import LocalRunner, run_trials
 
-    if category not in cfg.acronym_files:
-        raise FuncGraspError(f"annotate_source.acronym_files: no file for category {category!r}")
-    path = Path(cfg.acronym_files[category])
+    spec = base.category(category)
+    if not spec.acronym_source:
+        raise FuncGraspError(f"categories.{category}.acronym_source: no ACRONYM source file for category {category!r}")
+    path = Path(spec.acronym_source)
     g = read_acronym(path)
     mesh_src = load_acronym_mesh(path)
-    up = cfg.up_axes.get(category)
-    if up is None:
-        raise FuncGraspError(f"annotate_source.up_axes: no up axis for category {category!r}")
-    front = cfg.front_axes.get(category)
-    if front == "auto":
-        front = detect_handle_axis(mesh_src, up)
+    up = spec.up_axis
+    front = detect_handle_axis(mesh_src, up) if spec.front == "handle" else None
     mesh, T_canon_src = canonicalize(mesh_src, up, front)
     T = np.einsum("ij,njk->nik", T_canon_src, g.transforms)
     w = contact_widths(mesh, T)
@@ -142,7 +126,7 @@ def annotate_source(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, 
                     objects: str | Path = "artifacts/augment/objects.parquet") -> SourceLabels:
     """Pick the category's source object and label its grasps (see module docstring)."""
     t0 = time.perf_counter()
-    out = _procedural(category, base, cfg, sim, Path(objects)) if cfg.mode == "procedural" else _acronym(category, cfg, sim)
+    out = _procedural(category, base, cfg, sim, Path(objects)) if cfg.mode == "procedural" else _acronym(category, base, cfg, sim)
     log.info("%s: %d grasps labelled in %.1f s (%s)", category, len(out.success), time.perf_counter() - t0, out.origin)
     return out
 

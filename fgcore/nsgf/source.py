@@ -404,5 +404,6 @@ def run_fit_source(category: str, base: BaseConfig, cfg: FitSourceConfig, sim_cf
         free_fn = lambda m, TT, ww: start_free(m, TT, ww, sim_cfg)  # noqa: E731
     fit = fit_source(mesh, T, w, s, field_, cfg, base, category, trial_fn=trial_fn, free_fn=free_fn, object_id=oid)
     write_source_fit(fit, out_dir, cfg, category)
-    log.info("fit_source %s: %s", category, {k: fit.metrics.get(k) for k in ("heldout_validity_accuracy", "heldout_validity_auc", "sim_success_rate", "labels_success_rate")})
+    log.info("fit_source %s: %s", category, {k: fit.metrics.get(k) for k in ("heldout_validity_accuracy", "heldout_validity_auc",
+                                                                             "sim_success_rate", "labels_success_rate")})
     return fit.metrics

@@ -354,16 +354,15 @@ def train_category(
 
 def _objects_and_keypoints(objects_path: str | Path, category: str) -> tuple[pa.Table, dict[str, dict]]:
     from fgcore.artifacts import require
-    from fgcore.config import require_category
     from fgcore.dataset.objects import keypoints, read_objects
 
-    require_category(category)
     table = read_objects(require(objects_path, "augment"))
     kp = {r["object_id"]: keypoints(r) for r in table.to_pylist() if r["category"] == category}
     return table, kp
 
 
-def run_fit_primitives(base: BaseConfig, cfg: FitPrimitivesConfig, category: str, objects_path: str | Path, out_dir: str | Path, root: str | Path = ".") -> dict:
+def run_fit_primitives(base: BaseConfig, cfg: FitPrimitivesConfig, category: str, objects_path: str | Path, out_dir: str | Path,
+                       root: str | Path = ".") -> dict:
     """The ``fit_primitives`` stage: read objects.parquet and its meshes, ``fit_category``, write ``out_dir``."""
     from fgcore.dataset.objects import load_mesh
 

@@ -75,7 +75,8 @@ def _render_row(job: tuple[dict[str, Any], BaseConfig, RenderConfig, str]) -> tu
     return views, [cloud_stats(e) for e in errors]
 
 
-def render_rows(rows: list[dict[str, Any]], base: BaseConfig, cfg: RenderConfig, root: str | Path = ".", workers: int = 1) -> Iterator[tuple[View, dict[str, float]]]:
+def render_rows(rows: list[dict[str, Any]], base: BaseConfig, cfg: RenderConfig, root: str | Path = ".",
+                workers: int = 1) -> Iterator[tuple[View, dict[str, float]]]:
     """(view, partial-cloud accuracy) of all ``rows`` in row order, by ``workers`` forked processes."""
     from tqdm import tqdm
 
@@ -136,7 +137,8 @@ def summary(index: list[dict[str, Any]], accuracy: list[dict[str, float]] | None
     return out
 
 
-def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artifacts/render", objects_path: str | Path = OBJECTS_PATH, root: str | Path = ".") -> dict[str, Any]:
+def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artifacts/render", objects_path: str | Path = OBJECTS_PATH,
+               root: str | Path = ".") -> dict[str, Any]:
     """Render every selected object and write the stage outputs atomically; returns the summary."""
     from fgcore.dataset.objects import read_objects
     from fgcore.errors import FuncGraspError

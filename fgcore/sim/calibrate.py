@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from fgcore.acronym import load_acronym_mesh, read_acronym
+from fgcore.categories import BUILTIN, by_acronym_prefix
 from fgcore.errors import FuncGraspError
 from fgcore.sim.config import SimConfig
 from fgcore.sim.runner import LocalRunner, TrialRunner, object_spec, run_trials
@@ -39,8 +40,8 @@ DATA_ROOTS = (REPO.parent / "shared" / "data" / "acronym", REPO.parent / "shared
 """The ACRONYM folders the calibration reads by default (never part of the repository)."""
 SPLIT_PATH = REPO / "params" / "sim_split.yaml"
 """The fixed tuning / validation split of the calibration objects (written by ``make_split``)."""
-CATEGORIES = {"Mug": "mug", "Bowl": "bowl", "Bottle": "bottle"}
-"""ACRONYM file-name prefix -> our category name."""
+CATEGORIES = by_acronym_prefix(BUILTIN)
+"""ACRONYM file-name prefix -> our category name (the built-in registry's ``acronym_prefix``)."""
 
 
 @dataclass(frozen=True)

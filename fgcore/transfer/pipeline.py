@@ -190,7 +190,9 @@ class TargetResult:
     """(S, 3) the target's primitive centres (NaN rows = missing)."""
 
 
-def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *, object_id: str | None = None, progress: bool = False, centres_tgt: np.ndarray | None = None, table=None) -> TargetResult:
+def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *,
+                    object_id: str | None = None, progress: bool = False, centres_tgt: np.ndarray | None = None,
+                    table=None) -> TargetResult:
     """Transfer the source NSGF to one completed target (metric canonical frame of the estimate).
 
     ``centres_tgt`` (S, 3): the target's primitive centres when already known; otherwise they are
@@ -210,7 +212,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     t = time.perf_counter()
     left = gripper.contacts(source.T, source.width)[:, 0]
     chosen = select_per_primitive(left, source.centres, cfg.max_per_primitive, rng) if len(left) else np.zeros(0, int)
-    moved = transfer_grasps(source.T[chosen], source.width[chosen], source.centres, centres_tgt, closest, exit_fn=exits, max_contact_shift=cfg.max_contact_shift)
+    moved = transfer_grasps(source.T[chosen], source.width[chosen], source.centres, centres_tgt, closest, exit_fn=exits,
+                            max_contact_shift=cfg.max_contact_shift)
     times["s_transfer"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -266,7 +269,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     if cfg.baselines:
         fx = transfer_grasps(source.labels_T, source.labels_w, source.centres, centres_tgt, closest, exit_fn=exits, max_contact_shift=cfg.max_contact_shift)
         order = np.argsort(fx.residual, kind="stable")  # non-learned rank: best-landing contacts first
-        fixed = make_grasps_table(fx.T[order], fx.width[order], object_id=object_id, origin="fixed_transfer", confidence=-fx.residual[order], rank=np.arange(len(order)))
+        fixed = make_grasps_table(fx.T[order], fx.width[order], object_id=object_id, origin="fixed_transfer",
+                                  confidence=-fx.residual[order], rank=np.arange(len(order)))
         stats["n_fixed_transfer"] = int(len(fx.T))
     times["s_total"] = time.perf_counter() - t0
     stats.update(times)

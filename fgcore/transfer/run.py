@@ -144,7 +144,8 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
             if cfg.baselines and vid in views:  # model-free: needs only the view, not the geometry
                 T_ref = np.asarray(row["T_cam_obj_est"], dtype=np.float64).reshape(4, 4) if row["T_cam_obj_est"] is not None else np.eye(4)
                 Ta, Ta_cam, wa, sa = _antipodal(views[vid], T_ref, make_rng(base, "transfer", category, vid, "antipodal"))
-                anti = make_grasps_table(Ta.reshape(-1, 4, 4), wa, object_id=row["object_id"], origin="antipodal_cloud", confidence=sa, rank=np.arange(len(wa)), T_cam_gripper=Ta_cam.reshape(-1, 4, 4))
+                anti = make_grasps_table(Ta.reshape(-1, 4, 4), wa, object_id=row["object_id"], origin="antipodal_cloud", confidence=sa,
+                                         rank=np.arange(len(wa)), T_cam_gripper=Ta_cam.reshape(-1, 4, 4))
                 write_grasps(anti, gdir / "antipodal_cloud.parquet")
                 n_anti = len(wa)
             try:
@@ -156,7 +157,8 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
                 res = transfer_target(source, mesh, field, seg, cfg, sim_config, runner, rng, object_id=row["object_id"], table=plane)
             except FuncGraspError as exc:
                 log.warning("target %s failed: %s", vid, exc)
-                rows.append(record | {"status": "failed", "error": str(exc), "n_grasps": 0, "n_fixed_transfer": 0, "n_antipodal_cloud": n_anti, "stats_json": "{}"})
+                rows.append(record | {"status": "failed", "error": str(exc), "n_grasps": 0, "n_fixed_transfer": 0, "n_antipodal_cloud": n_anti,
+                                      "stats_json": "{}"})
                 continue
             T_cam_obj = np.asarray(row["T_cam_obj_est"], dtype=np.float64).reshape(4, 4)
             T, w = poses_and_widths(res.funcgrasp)
@@ -177,7 +179,8 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
             scene.grippers("/grasps", f"{name}/grasps", T[::max(1, len(T) // 300)], w[::max(1, len(T) // 300)], frame_id="object", log_time_ns=t_ns)
             stats = dict(res.stats)
             stats_all.append(stats)
-            rows.append(record | {"n_grasps": len(T), "n_fixed_transfer": n_fixed, "n_antipodal_cloud": n_anti, "stats_json": json.dumps(stats, sort_keys=True, default=float)})
+            rows.append(record | {"n_grasps": len(T), "n_fixed_transfer": n_fixed, "n_antipodal_cloud": n_anti,
+                                  "stats_json": json.dumps(stats, sort_keys=True, default=float)})
         scene.close()
         table = pa.Table.from_pylist(rows, schema=TARGETS_SCHEMA)
         write_table(table, TARGETS_SCHEMA, tmp / "targets.parquet")

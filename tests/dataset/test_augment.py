@@ -56,8 +56,8 @@ def test_keypoints_follow_vertices(generated):
 
 
 def test_variants_and_names():
-    assert len(aug.variants("mug")) == len(aug.variants("bowl")) == 8
-    assert len(aug.variants("bottle")) == 4 and all(t == 1.0 for t, _ in aug.variants("bottle"))
+    assert len(aug.variants("taper_stretch")) == 8
+    assert len(aug.variants("stretch")) == 4 and all(t == 1.0 for t, _ in aug.variants("stretch")) and aug.variants("none") == ()
     assert aug.variant_name(1.0, 1.0) == "orig"
     assert aug.variant_name(0.7, 1.0) == "taper0.7" and aug.variant_name(1.0, 1.4) == "stretch1.4"
 

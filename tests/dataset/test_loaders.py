@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from fgcore.categories import BUILTIN
 from fgcore.dataset import loaders
 from fgcore.dataset.canonical import canonicalize, detect_handle_axis
 from fgcore.errors import FuncGraspError
@@ -105,7 +106,7 @@ def make_shapenet(root: Path, generated) -> Path:
         m = g.mesh.copy()
         m.apply_transform(R)
         m.apply_scale(1.0 / np.linalg.norm(m.extents))
-        d = root / loaders.SHAPENET_SYNSETS["bottle"] / f"model{i}" / "models"
+        d = root / BUILTIN["bottle"].shapenet_synset / f"model{i}" / "models"
         d.mkdir(parents=True)
         m.export(d / "model_normalized.obj")
     return root
@@ -118,9 +119,9 @@ def test_shapenet_layout(tmp_path, generated):
     canon, _ = canonicalize(found[0].mesh, "y")
     ref = generated["bottle"][0].mesh
     assert np.allclose(canon.extents / np.linalg.norm(canon.extents), ref.extents / np.linalg.norm(ref.extents), atol=1e-5)
-    scaled, factor = loaders.scale_to_size(canon, "bottle", (0.2, 0.2), np.random.default_rng(0))
+    scaled, factor = loaders.scale_to_size(canon, "height", (0.2, 0.2), np.random.default_rng(0))
     assert scaled.extents[2] == pytest.approx(0.2)
     with pytest.raises(FuncGraspError, match="missing ShapeNet synset folder for mug"):
         list(loaders.iter_shapenet(root, ["mug"]))
-    with pytest.raises(FuncGraspError, match="unknown ShapeNet category 'chair'"):
+    with pytest.raises(FuncGraspError, match="categories.chair.shapenet_synset: not set"):
         list(loaders.iter_shapenet(root, ["chair"]))

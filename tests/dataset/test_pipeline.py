@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fgcore.config import BaseConfig, load_stage
-from fgcore.dataset.config import AugmentConfig, PerCategory
+from fgcore.dataset.config import AugmentConfig
 from fgcore.dataset.objects import accepted, extents, keypoints, load_mesh, read_objects
 from fgcore.dataset.pipeline import run_augment
 from fgcore.errors import ConfigError, FuncGraspError
@@ -21,7 +21,7 @@ from fgcore.errors import ConfigError, FuncGraspError
 from .test_loaders import make_shapenet
 
 ROOT = Path(__file__).resolve().parents[2]
-SMALL = AugmentConfig(n_base=PerCategory(mug=2, bowl=2, bottle=2), test_fraction=0.5, contact_sheet_columns=2)
+SMALL = AugmentConfig(n_base={"mug": 2, "bowl": 2, "bottle": 2}, test_fraction=0.5, contact_sheet_columns=2)
 
 
 def _digest(folder: Path) -> dict[str, str]:
@@ -146,7 +146,10 @@ def test_bad_file_stops_with_no_partial_output(tmp_path, generated):
      ("augment: {source: acronym}", r"augment.root"),
      ("augment: {test_fraction: 1.5}", r"augment.test_fraction"),
      ("augment: {n_base: {mug: 0}}", r"augment.n_base.mug"),
-     ("augment: {size_ranges: {bowl: [0.3, 0.1]}}", r"augment.size_ranges.bowl")],
+     ("categories: {bowl: {size: [0.3, 0.1]}}", r"categories.bowl.size: must be \[min, max\]"),
+     ("categories: {bowl: {up_axis: w}}", r"categories.bowl.up_axis: must be one of"),
+     ("categories: {Bowl: {}}", r"categories: category names must be lower-case identifiers"),
+     ("base: {categories: [cup]}", r"base.categories: unknown category 'cup'")],
 )
 def test_bad_params(tmp_path, section, match):
     p = tmp_path / "params.yaml"

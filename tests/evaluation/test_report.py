@@ -12,7 +12,8 @@ from fgcore.evaluation.report import markdown_table, summarize
 def rows(method, view, successes, n_valid, category="mug", mode="executed"):
     out = []
     for i, s in enumerate(successes):
-        out.append(dict(method=method, mode=mode, category=category, view_id=view, object_id=view, grasp_index=i, rank=i, success=s, reason="success" if s else "dropped_shaking", n_valid=n_valid))
+        out.append(dict(method=method, mode=mode, category=category, view_id=view, object_id=view, grasp_index=i, rank=i, success=s,
+                        reason="success" if s else "dropped_shaking", n_valid=n_valid))
     return out
 
 
@@ -22,7 +23,8 @@ def table(records):
 
 def test_omni_and_best_known_values():
     recs = rows("funcgrasp", "v1", [True, True, False, True], 400) + rows("funcgrasp", "v2", [False, True], 100)
-    recs.append(dict(method="funcgrasp", mode="executed", category="mug", view_id="v3", object_id="v3", grasp_index=-1, rank=None, success=False, reason="no_grasp", n_valid=0))
+    recs.append(dict(method="funcgrasp", mode="executed", category="mug", view_id="v3", object_id="v3", grasp_index=-1, rank=None,
+                     success=False, reason="no_grasp", n_valid=0))
     s = summarize(table(recs), ("mug",))["funcgrasp"]["executed"]
     assert s["mug"]["omni"]["value"] == pytest.approx((0.75 + 0.5 + 0.0) / 3)
     assert s["mug"]["best"]["value"] == pytest.approx(1 / 3)  # v1 best succeeds, v2 fails, v3 has none

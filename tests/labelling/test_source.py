@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -9,6 +11,7 @@ import trimesh
 
 from fgcore.acronym import read_acronym
 from fgcore.artifacts import read_json, vectors_to_arrow, write_table
+from fgcore.categories import BUILTIN
 from fgcore.config import BaseConfig
 from fgcore.errors import FuncGraspError
 from fgcore.grasps import poses_and_widths, read_grasps
@@ -59,14 +62,15 @@ def test_missing_category_object_is_one_line_error(tmp_path):
     objects = _objects(tmp_path)
     with pytest.raises(FuncGraspError, match="bowl"):
         annotate_source("bowl", BaseConfig(), AnnotateSourceConfig(n_grasps=4), SimConfig(), objects)
-    with pytest.raises(FuncGraspError, match="acronym_files"):
-        annotate_source("mug", BaseConfig(), AnnotateSourceConfig(mode="acronym", acronym_files={}), SimConfig(), objects)
+    no_source = BaseConfig(registry={"mug": dataclasses.replace(BUILTIN["mug"], acronym_source="")})
+    with pytest.raises(FuncGraspError, match=r"categories.mug.acronym_source: no ACRONYM source file"):
+        annotate_source("mug", no_source, AnnotateSourceConfig(mode="acronym"), SimConfig(), objects)
 
 
 def test_acronym_source_canonical_frame(acronym_dir):
     h5 = acronym_dir / "grasps" / "Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5"
-    cfg = AnnotateSourceConfig(mode="acronym", acronym_files={"bottle": str(h5)})
-    labels = annotate_source("bottle", BaseConfig(), cfg, SimConfig())
+    base = BaseConfig(registry={"bottle": dataclasses.replace(BUILTIN["bottle"], acronym_source=str(h5))})
+    labels = annotate_source("bottle", base, AnnotateSourceConfig(mode="acronym"), SimConfig())
     lo, hi = labels.mesh.bounds
     np.testing.assert_allclose((lo + hi) / 2, 0, atol=1e-9)  # bbox centre at the origin
     assert np.argmax(hi - lo) == 2  # the bottle (y-up in the file) now stands along z

@@ -92,7 +92,8 @@ def test_render_noise_off_exact(tmp_path):
     assert 0.3 < noisy["mug/train"]["cloud_error_median_mm"] < 3.0
     for v in read_views(tmp_path / "out" / "views.mcap"):
         x0, x1, y0, y1 = -10, 10, -10, 10  # the table rectangle is random; compare on the object
-        exact, mask = render_depth(meshes[v.object_id], v.K, v.width, v.height, v.T_world_cam, v.T_world_obj, table=Table(x0, x1, y0, y1, None), min_range=CFG.min_range, max_range=CFG.max_range)
+        exact, mask = render_depth(meshes[v.object_id], v.K, v.width, v.height, v.T_world_cam, v.T_world_obj,
+                                   table=Table(x0, x1, y0, y1, None), min_range=CFG.min_range, max_range=CFG.max_range)
         assert np.array_equal(v.depth[mask], exact[mask])
 
 

@@ -46,8 +46,10 @@ def source():
     field.scale = float(np.linalg.norm(mesh.extents))
     T, w, s = side_labels(r, h)
     tg, _ = build_targets(mesh, T, w, s, TargetConfig(n_surface=3000), np.random.default_rng(0))
-    model, _ = fit_nsgf(build_model(SMALL, 0), tg.with_features(field.features), FitConfig(iterations=150, lr=1e-3, points_per_iteration=512), np.random.default_rng(1), progress=False)
-    table, _ = infer_grasps(model, mesh, field.features, field.occupancy, field.confidence, InferConfig(n_points=1500), np.random.default_rng(2), scale=field.scale)
+    model, _ = fit_nsgf(build_model(SMALL, 0), tg.with_features(field.features), FitConfig(iterations=150, lr=1e-3, points_per_iteration=512),
+                        np.random.default_rng(1), progress=False)
+    table, _ = infer_grasps(model, mesh, field.features, field.occupancy, field.confidence, InferConfig(n_points=1500),
+                            np.random.default_rng(2), scale=field.scale)
     Ts, ws = poses_and_widths(table)
     assert len(Ts) > 20, "the source NSGF should give grasps on its own cylinder"
     return Source(mesh, field, model, ring(r), Ts, ws, T[s], np.full(int(s.sum()), 2 * r))
@@ -58,7 +60,8 @@ def test_transfer_to_a_thinner_cylinder(source):
     mesh = trimesh.creation.cylinder(radius=r, height=h, sections=64)
     field = CylinderField(r, h)
     field.scale = float(np.linalg.norm(mesh.extents))
-    cfg = TransferConfig(max_per_primitive=3, fit=FitConfig(iterations=20, lr=1e-4, points_per_iteration=512), targets=TargetConfig(n_surface=2000), infer=InferConfig(n_points=1500))
+    cfg = TransferConfig(max_per_primitive=3, fit=FitConfig(iterations=20, lr=1e-4, points_per_iteration=512), targets=TargetConfig(n_surface=2000),
+                         infer=InferConfig(n_points=1500))
     res = transfer_target(source, mesh, field, None, cfg, SimConfig(), SerialRunner(), np.random.default_rng(3), object_id="thin", centres_tgt=ring(r))
     st = res.stats
     assert 0 < st["n_selected"] <= 3 * len(ring(r))

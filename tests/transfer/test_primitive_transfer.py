@@ -36,7 +36,6 @@ def test_identity_transfer_keeps_grasps():
 
 
 def test_transfer_to_thinner_shifted_cylinder():
-    src = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=128)
     tgt = trimesh.creation.cylinder(radius=0.02, height=0.1, sections=128)
     tgt.apply_translation([0.0, 0.0, 0.01])
     T, w = side_grasps(0.03, z=0.0)
@@ -85,7 +84,6 @@ def test_choose_targets_spreads_over_objects():
 def test_width_from_the_exit_ray_follows_a_thicker_target():
     from fgcore.transfer.surface import exit_fn
 
-    src = trimesh.creation.cylinder(radius=0.02, height=0.1, sections=128)
     tgt = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=128)
     T, w = side_grasps(0.02)
     centres = ring_centres(0.02)
