@@ -103,3 +103,24 @@ def test_stage_params_are_the_sections_its_driver_reads(name):
         "(categories.${item.category}) in a per-category stage, else all of categories")
     others = {p for p in listed if not p.startswith("base.")} - registry
     assert read - {"base"} == others, f"{name}: params deps != sections read"
+
+
+CONTRACTS = ["fgcore/errors.py", "fgcore/categories.py", "fgcore/config.py", "fgcore/artifacts.py", "fgcore/schemas.py",
+             "fgcore/checkpoint.py", "fgcore/transforms.py", "fgcore/gripper.py", "fgcore/profiles.py"]
+"""The contracts layer (docs/DESIGN.md): what stages agree on; imports nothing above it."""
+
+
+@pytest.mark.parametrize("module", CONTRACTS)
+def test_contracts_import_only_contracts(module):
+    used = import_closure(ROOT / module) - {Path("fgcore/__init__.py")}
+    assert {str(p) for p in used} <= set(CONTRACTS), f"{module} imports {sorted(str(p) for p in used if str(p) not in CONTRACTS)}"
+
+
+def test_contracts_load_without_torch():
+    import subprocess
+    import sys
+
+    mods = ", ".join(m[:-3].replace("/", ".") for m in CONTRACTS)
+    code = f"import sys, {mods}; bad = [m for m in ('torch', 'open3d', 'pybullet') if m in sys.modules]; print(bad); sys.exit(bool(bad))"
+    res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr

@@ -23,14 +23,11 @@ def project_files() -> list[str]:
     return [f for f in res.stdout.splitlines() if (ROOT / f).is_file() and not f.startswith(("artifacts/", "benchmarks/results/"))]
 
 
-@pytest.fixture(scope="module")
-def tiny_project(tmp_path_factory) -> Path:
-    """A copy of the project with tiny params after a full `dvc repro`."""
-    dest = tmp_path_factory.mktemp("e2e") / "project"
+def repro_copy(dest: Path, params: dict) -> Path:
+    """A copy of the project in ``dest`` with ``params`` as its params.yaml after a full `dvc repro`."""
     for rel in project_files():
         (dest / rel).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(ROOT / rel, dest / rel)
-    params = merged("tiny", ROOT)
     (dest / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     (dest / "dvc.lock").unlink(missing_ok=True)
     # annotate_source reads ../shared/data in the ACRONYM profile only; the default is procedural.
@@ -42,6 +39,44 @@ def tiny_project(tmp_path_factory) -> Path:
     if res.returncode != 0:
         pytest.fail(f"dvc repro failed ({res.returncode}):\n{res.stdout[-4000:]}\n{res.stderr[-4000:]}")
     return dest
+
+
+@pytest.fixture(scope="module")
+def tiny_project(tmp_path_factory) -> Path:
+    """A copy of the project with tiny params after a full `dvc repro`."""
+    return repro_copy(tmp_path_factory.mktemp("e2e") / "project", merged("tiny", ROOT))
+
+
+def write_cans(folder: Path, n: int = 3) -> None:
+    """``n`` closed cylinders and bevelled cans of different sizes, z up, in cm (a unit the
+    pipeline must scale into the category's size), as STL and OBJ files."""
+    import numpy as np
+    import trimesh
+
+    folder.mkdir(parents=True)
+    rng = np.random.default_rng(7)
+    for i in range(n):
+        r, h = rng.uniform(2.0, 2.5), rng.uniform(10.0, 12.0)  # at most 6 cm across once scaled: fits the hand
+        if i % 2:
+            profile = [(0, 0), (r * 0.85, 0), (r, 0.8), (r, h - 0.8), (r * 0.85, h), (0, h)]
+            mesh = trimesh.creation.revolve(np.array(profile), sections=48)
+        else:
+            mesh = trimesh.creation.cylinder(radius=r, height=h, sections=48)
+        mesh.export(folder / f"can_{i}.{'stl' if i % 2 else 'obj'}")
+
+
+@pytest.fixture(scope="module")
+def new_category_project(tmp_path_factory) -> Path:
+    """The tiny DAG on a category the code has never heard of: an entry under ``categories`` whose
+    meshes are a folder the test writes, nothing else."""
+    root = tmp_path_factory.mktemp("e2e_new")
+    write_cans(root / "cans")
+    params = merged("tiny", ROOT)
+    params["base"]["categories"] = ["can"]
+    params["categories"] = {"can": {"generator": "", "mesh_folder": str(root / "cans"), "up_axis": "z", "front": "none",
+                                    "symmetric": True, "size": [0.09, 0.12], "size_measure": "height", "variants": "stretch"}}
+    params["augment"]["n_base"] = {"can": 3}
+    return repro_copy(root / "project", params)
 
 
 @pytest.mark.slow
@@ -87,3 +122,23 @@ def test_metrics_in_range_and_status_clean(tiny_project):
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
     res = subprocess.run([str(Path(sys.executable).parent / "dvc"), "status"], cwd=tiny_project, env=env, capture_output=True, text=True)
     assert res.returncode == 0 and "changed" not in res.stdout, res.stdout
+
+
+@pytest.mark.slow
+def test_a_new_category_runs_end_to_end(new_category_project):
+    """Every stage ran for "can" (a params.yaml entry and a mesh folder, no code): its objects are
+    scaled into the registry's size, labelled, trained, transferred and evaluated."""
+    from fgcore.dataset.objects import read_objects
+
+    a = new_category_project / "artifacts"
+    rows = [r for r in read_objects(a / "augment" / "objects.parquet").to_pylist() if r["mesh_path"]]
+    assert {r["category"] for r in rows} == {"can"} and len(rows) == 3 * 5  # 3 meshes x (orig + 4 stretches)
+    for r in rows:
+        if r["augmentation"] == "orig":
+            assert 0.09 - 1e-6 <= r["extents"][2] <= 0.12 + 1e-6, r  # cm meshes scaled into [0.09, 0.12] m
+    for rel in ["annotate_source/can/source_grasps.parquet", "train_pose/can/model.pt", "train_completion/can/model.pt",
+                "infer_geometry/can/geometry.parquet", "fit_primitives/can/decoder.pt", "train_segmentation/can/model.pt",
+                "fit_source/can/nsgf.pt", "transfer/can/targets.parquet"]:
+        assert (a / rel).is_file(), rel
+    m = json.loads((a / "evaluate" / "metrics.json").read_text())
+    assert "can" in m["funcgrasp"]["executed"] and m["funcgrasp"]["executed"]["can"]["objects"] >= 1
