@@ -118,13 +118,43 @@ def load_mask(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
     return arr > 0
 
 
+MIN_FOCAL_PER_PIXEL = 0.05
+"""fx, fy below this many image widths/heights means a field of view over 170 degrees: not a
+depth camera (a focal length in metres, or a typo)."""
+MAX_FOCAL_PER_PIXEL = 60.0
+"""... and above this many, under 1 degree."""
+DEPTH_RANGE = (0.05, 20.0)
+"""Plausible median depth (m) of a table-top frame; outside it the units are wrong (mm in a
+``.npy``, km) or the frame is garbage."""
+
+
+def check_focal(K: np.ndarray, shape: tuple[int, int], name: str) -> None:
+    """``K``'s focal lengths must give a field of view between about 1 and 170 degrees."""
+    h, w = shape
+    for key, f, size in (("fx", K[0, 0], w), ("fy", K[1, 1], h)):
+        if not (MIN_FOCAL_PER_PIXEL * size <= f <= MAX_FOCAL_PER_PIXEL * size):
+            raise FuncGraspError(f"{name}: {key} = {f:g} px is not a camera's focal length for a {w}x{h} image "
+                                 f"(expected {MIN_FOCAL_PER_PIXEL * size:g}-{MAX_FOCAL_PER_PIXEL * size:g} px)")
+
+
 def check_intrinsics(depth: np.ndarray, intr: Intrinsics, name: str = "intrinsics") -> None:
-    """The image size in the intrinsics must match the depth image."""
+    """The image size in the intrinsics must match the depth image; plausible focal lengths."""
     h, w = depth.shape
     if (intr.width, intr.height) != (w, h):
         raise FuncGraspError(f"{name}: width x height {intr.width}x{intr.height} does not match the depth image {w}x{h}")
     if not (0 <= intr.cx <= w and 0 <= intr.cy <= h):
         raise FuncGraspError(f"{name}: principal point ({intr.cx}, {intr.cy}) lies outside the {w}x{h} image")
+    check_focal(intr.K, depth.shape, name)
+
+
+def check_depth_range(depth: np.ndarray, name: str) -> None:
+    """The median valid depth (m) must be table-top plausible (``DEPTH_RANGE``)."""
+    valid = depth[depth > 0]
+    med = float(np.median(valid)) if valid.size else 0.0
+    lo, hi = DEPTH_RANGE
+    if not (lo <= med <= hi):
+        raise FuncGraspError(f"{name}: median depth {med:.4g} m is not a table-top scene (expected {lo}-{hi} m; "
+                             "a .npy must hold metres, a PNG millimetres)")
 
 
 def back_project(depth: np.ndarray, K: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -157,6 +187,15 @@ class SegmentConfig:
     """A mask (given or found) with fewer pixels is an error."""
     voxel: float = 0.004
     """Voxel size (m) for the plane fit and clustering."""
+
+    def validate(self) -> None:
+        from fgcore.config import check
+
+        for key in ("plane_distance", "cluster_eps", "voxel"):
+            check(getattr(self, key) > 0, key, "must be > 0 (m)")
+        check(0 <= self.min_height < self.max_height, "min_height", "must be >= 0 and below max_height")
+        check(self.min_cluster_points >= 1, "min_cluster_points", "must be >= 1")
+        check(self.min_mask_pixels >= 1, "min_mask_pixels", "must be >= 1")
 
 
 def fit_table_plane(points: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tuple[np.ndarray, float]:

@@ -1,0 +1,77 @@
+"""What ``predict`` reads from a params file: ``PredictConfig`` and the ``Settings`` bundle."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+from fgcore.config import check
+from fgcore.observation import SegmentConfig
+
+
+@dataclass(frozen=True)
+class PredictConfig:
+    """Settings of ``predict`` that are not the transfer/sim/infer_geometry sections' own.
+
+    Loaded from an optional ``predict`` section of params.yaml (``load_predict_config``).
+    """
+
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
+    """Table-top segmentation and the minimum mask size (``segment.min_mask_pixels``)."""
+    min_points: int = 50
+    """Fewest valid depth points inside the mask given to the pose estimator."""
+    table_clearance: float = 0.0
+    """Grasps whose gripper box model comes closer than this to the observed table are dropped (m)."""
+    check_table: bool = True
+    """Drop grasps that go below the observed table plane (world z = 0)."""
+    mesh_faces: int = 4000
+    """The completed mesh (MISE, ~30k faces) is decimated to at most this many faces (open3d
+    quadric decimation) before transfer: the simulator's convex decomposition of a new mesh each
+    frame dominates the time otherwise. 0 keeps the full mesh."""
+    scene_grasps: int = 300
+    """Grippers drawn in scene.mcap (evenly spread over the ranking; the best 10 also one by one)."""
+    figure_grasps: int = 10
+    """Best grasps drawn in best.png."""
+    max_cloud_points: int = 60000
+    """Scene points (the whole depth image) written to scene.mcap, evenly subsampled."""
+
+    def validate(self) -> None:
+        check(self.min_points >= 1, "min_points", "must be >= 1")
+        check(self.table_clearance >= 0, "table_clearance", "must be >= 0")
+        check(self.mesh_faces == 0 or self.mesh_faces >= 100, "mesh_faces", "must be 0 (no decimation) or >= 100")
+        check(self.scene_grasps >= 1, "scene_grasps", "must be >= 1")
+        check(self.figure_grasps >= 1, "figure_grasps", "must be >= 1")
+        check(self.max_cloud_points >= 1, "max_cloud_points", "must be >= 1")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Everything ``predict`` reads from a params file: base, predict, transfer, sim, infer_geometry."""
+
+    base: Any
+    predict: PredictConfig
+    transfer: Any
+    sim: Any
+    geometry: Any
+
+
+def load_settings(params: str | Path | None) -> Settings:
+    """Typed settings from a params.yaml (sections ``base``, ``predict``, ``transfer``, ``sim``,
+    ``infer_geometry``; every missing section takes its defaults). ``None``: all defaults."""
+    from fgcore.config import from_dict, load_base, load_params
+    from fgcore.geometry.config import InferGeometryConfig
+    from fgcore.sim.config import SimConfig
+    from fgcore.transfer.pipeline import TransferConfig
+
+    data = load_params(params) if params is not None else {}
+    return Settings(
+        base=load_base(data),
+        predict=from_dict(PredictConfig, data.get("predict"), "predict"),
+        transfer=from_dict(TransferConfig, data.get("transfer"), "transfer"),
+        sim=from_dict(SimConfig, data.get("sim"), "sim"),
+        geometry=from_dict(InferGeometryConfig, data.get("infer_geometry"), "infer_geometry"),
+    )
+
+
