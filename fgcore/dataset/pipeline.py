@@ -33,7 +33,7 @@ from fgcore.dataset import augment as aug
 from fgcore.dataset import loaders, procedural
 from fgcore.dataset.canonical import canonicalize, detect_handle_axis
 from fgcore.dataset.config import AugmentConfig, n_base_of
-from fgcore.errors import ConfigError
+from fgcore.errors import ConfigError, FuncGraspError
 from fgcore.dataset.objects import OBJECTS_SCHEMA
 from fgcore.dataset.repair import repair
 from fgcore.dataset.shapes import canonical_order
@@ -133,6 +133,11 @@ def _kp_json(kp: dict[str, np.ndarray]) -> str:
     return json.dumps({k: [round(float(x), 6) + 0.0 for x in np.asarray(v)] for k, v in sorted(kp.items())}, sort_keys=True)
 
 
+def _where(base: BaseConfig, cfg: AugmentConfig, category: str) -> str:
+    folder = base.category(category).mesh_folder
+    return f"folder {folder}" if folder else f"{cfg.source}" + (f" ({cfg.root})" if cfg.source != "procedural" else "")
+
+
 def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> dict[str, Any]:
     """Build the whole dataset into ``out_dir`` (replaced atomically); returns the metrics.
 
@@ -147,6 +152,11 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
         splits: dict[str, str] = {}
         for category in base.categories:
             names = [b.name for b in bases if b.category == category and b.mesh is not None]
+            if not names:
+                rejected = Counter(b.rejection for b in bases if b.category == category)
+                why = f"all {sum(rejected.values())} rejected ({', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))})" \
+                    if rejected else "none found"
+                raise FuncGraspError(f"augment: no usable {category} mesh from source {_where(base, cfg, category)}: {why}")
             splits.update(aug.split_base_shapes(names, cfg.test_fraction, rng(base, STAGE, "split", category)))
         rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes", base.registry)
         write_table({f.name: [r[f.name] for r in rows] for f in OBJECTS_SCHEMA}, OBJECTS_SCHEMA, tmp / "objects.parquet")

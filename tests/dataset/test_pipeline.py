@@ -180,3 +180,16 @@ def test_stage_main_writes_the_folder(tmp_path):
     rows = read_objects(tmp_path / "augment" / "objects.parquet").to_pylist()
     assert [r["object_id"] for r in rows] == ["bowl_000_orig", "bowl_001_orig"]
     assert sorted(r["split"] for r in rows) == ["test", "train"]
+
+
+def test_a_dataset_without_usable_meshes_is_an_error(tmp_path):
+    """Missing or self-linking model files leave a category empty: a one-line error, no folder."""
+    root = tmp_path / "ShapeNetCore.v2"
+    models = root / "03797390" / "m0" / "models"
+    models.mkdir(parents=True)
+    (models / "model_normalized.obj").symlink_to(models / "model_normalized.obj")  # a self-link
+    (root / "03797390" / "m1").mkdir()  # no model file at all
+    cfg = AugmentConfig(source="shapenet", root=str(root), n_base={"mug": 2})
+    with pytest.raises(FuncGraspError, match=r"augment: no usable mug mesh from source shapenet .*none found"):
+        run_augment(BaseConfig(categories=("mug",)), cfg, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
