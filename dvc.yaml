@@ -35,7 +35,7 @@ stages:
       - fgcore/gripper.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - stages/render.py
     params:
       - base.seed
@@ -66,7 +66,7 @@ stages:
       - fgcore/gripper.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - stages/annotate_source.py
     params:
       - base.seed
@@ -92,7 +92,7 @@ stages:
       - fgcore/errors.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - fgcore/viz/__init__.py
       - fgcore/viz/mcap_out.py
       - stages/train_pose.py
@@ -121,7 +121,7 @@ stages:
       - fgcore/errors.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - fgcore/viz/__init__.py
       - fgcore/viz/mcap_out.py
       - stages/train_completion.py
@@ -153,7 +153,7 @@ stages:
       - fgcore/gripper.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - stages/infer_geometry.py
     params:
       - base.seed
@@ -185,7 +185,7 @@ stages:
       - fgcore/gripper.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - stages/fit_source.py
     params:
       - base.seed
@@ -271,7 +271,7 @@ stages:
       - fgcore/gripper.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - stages/transfer.py
     params:
       - base.seed
@@ -300,7 +300,7 @@ stages:
       - fgcore/gripper.py
       - fgcore/schemas.py
       - fgcore/transforms.py
-      - fgcore/views.py
+      - fgcore/views
       - fgcore/viz/__init__.py
       - fgcore/viz/mcap_out.py
       - fgcore/viz/plots.py

@@ -37,7 +37,7 @@ OBJECTS_SCHEMA = schema(
 """objects/v1: see docs/DESIGN.md; extents (3,) m in the canonical frame, volume m^3."""
 
 
-# ---- written by fgcore/views.py
+# ---- written by fgcore/views/index.py
 
 VIEWS_SCHEMA = schema(
     "views/v1",

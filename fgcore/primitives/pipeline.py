@@ -366,6 +366,7 @@ def run_fit_primitives(base: BaseConfig, cfg: FitPrimitivesConfig, category: str
     """The ``fit_primitives`` stage: read objects.parquet and its meshes, ``fit_category``, write ``out_dir``."""
     from fgcore.dataset.objects import load_mesh
 
+    base.category(category)  # an unknown name is a one-line error naming the registry
     table, kp = _objects_and_keypoints(objects_path, category)
     return fit_category(base, cfg, category, table, lambda row: load_mesh(row, root), out_dir, kp)
 
@@ -376,6 +377,7 @@ def run_train_segmentation(
     """The ``train_segmentation`` stage: the fit_primitives labels of ``category`` -> ``train_category``."""
     from fgcore.artifacts import require
 
+    base.category(category)
     _, kp = _objects_and_keypoints(objects_path, category)
     require(Path(fit_dir) / "labels.parquet", f"fit_primitives@{category}")
     return train_category(base, cfg, category, fit_dir, out_dir, kp)
