@@ -125,6 +125,8 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     directory is removed. The folder's mode is 0777 less the umask (not ``mkdtemp``'s 0700).
     """
     path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ArtifactError(f"{path}: exists and is not a folder; an output folder would replace it (choose another --out)")
     path.parent.mkdir(parents=True, exist_ok=True)
     clean_stale_temporaries(path)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent))

@@ -120,3 +120,11 @@ def test_stale_temporaries_of_dead_writers_are_removed(tmp_path):
         (d / "a").write_text("1")
     left = sorted(p.name for p in tmp_path.iterdir())
     assert left == sorted(["stage", ".stage.old", f".stage.{os.getppid()}.live.tmp", f".stage.other.{dead_pid}.abc.tmp"])
+
+
+def test_atomic_dir_refuses_to_replace_a_file(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(ArtifactError, match="notes.txt: exists and is not a folder"):
+        with atomic_dir(tmp_path / "notes.txt"):
+            raise AssertionError("the body must not run")
+    assert (tmp_path / "notes.txt").read_text() == "mine"

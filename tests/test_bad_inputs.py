@@ -91,6 +91,8 @@ for stage, (values, match) in VALUE_CASES.items():
     if stage in ("annotate_source", "fit_source", "transfer", "evaluate"):
         CASES.append((f"{stage}-bad-sim", _stage_args(stage), {"params.yaml": _section("sim", finger_force=-1.0)}, "sim.finger_force"))
 CASES.append(("experiments-bad-params", ["experiments", "--params", "nope.yaml"], {}, "nope.yaml: params file not found"))
+CASES.append(("augment-out-is-a-file", ["augment", "--params", "params.yaml", "--out", "notes.txt"], {"params.yaml": PARAMS, "notes.txt": b"mine"},
+              "notes.txt: exists and is not a folder"))
 
 
 def _write(folder: Path, files: dict) -> None:

@@ -85,3 +85,44 @@ def test_unreadable_input_is_one_line(tmp_path):
     res = subprocess.run([sys.executable, "-m", "fgcore.cli", "augment", "--params", str(params), "--out", str(tmp_path / "o")],
                          cwd=ROOT, capture_output=True, text=True)
     assert res.returncode == 2 and res.stderr.strip().count("\n") == 0 and "permission denied" in res.stderr
+
+
+@pytest.mark.parametrize("target", ["params", "intrinsics"])
+def test_permission_denied_is_one_line(tmp_path, monkeypatch, target):
+    """Whoever runs the tests (root reads everything), a file the OS refuses gives one line."""
+    from typer.testing import CliRunner
+
+    from fgcore import cli
+
+    denied = tmp_path / ("params.yaml" if target == "params" else "K.json")
+    denied.write_text("base: {}\n" if target == "params" else "{}")
+    real_read_text = Path.read_text
+
+    def refuse(self, *a, **k):
+        if self == denied:
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(self))
+        return real_read_text(self, *a, **k)
+
+    monkeypatch.setattr(Path, "read_text", refuse)
+    monkeypatch.chdir(tmp_path)
+    cli._register()
+    if target == "params":
+        args = ["augment", "--params", str(denied), "--out", str(tmp_path / "out")]
+    else:
+        import numpy as np
+
+        np.save(tmp_path / "d.npy", np.full((48, 64), 0.8, np.float32))
+        (tmp_path / "b").mkdir()
+        args = ["predict", "--category", "mug", "--depth", "d.npy", "--intrinsics", str(denied), "--bundle", "b",
+                "--params", str(tmp_path / "p.yaml"), "--out", "out"]
+        (tmp_path / "p.yaml").write_text("{}\n")
+        from fgcore.predict import Bundle
+
+        for path, _ in Bundle(tmp_path / "b").files("mug").values():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(b"")
+    res = CliRunner().invoke(cli.app, args)
+    errors = [line for line in res.stderr.splitlines() if line.startswith("error:")]
+    assert res.exit_code == 2 and len(errors) == 1, res.output[-1500:]
+    assert str(denied) in errors[0] and "ermission denied" in errors[0], errors[0]
+    assert "Traceback" not in res.output

@@ -76,8 +76,14 @@ def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int =
     return out
 
 
+def digest_path(path: str | Path) -> Path:
+    """The sidecar holding the sha256 of a cached decomposition OBJ (``<key>.obj.sha256``)."""
+    return Path(f"{path}.sha256")
+
+
 def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> None:
-    """Write convex parts as one OBJ, one ``o part_k`` group each (atomic)."""
+    """Write convex parts as one OBJ, one ``o part_k`` group each, and its content hash beside it
+    (``digest_path``), both atomically."""
     from fgcore.artifacts import atomic_path
 
     lines, offset = [], 1
@@ -86,8 +92,11 @@ def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> N
         lines.extend(f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in v)
         lines.extend(f"f {a + offset} {b + offset} {c + offset}" for a, b, c in f)
         offset += len(v)
+    data = ("\n".join(lines) + "\n").encode()
     with atomic_path(path) as tmp:
-        tmp.write_text("\n".join(lines) + "\n")
+        tmp.write_bytes(data)
+    with atomic_path(digest_path(path)) as tmp:
+        tmp.write_text(hashlib.sha256(data).hexdigest() + "\n")
 
 
 _CHECKED: dict[tuple[str, int, int], bool] = {}
@@ -95,9 +104,22 @@ _CHECKED: dict[tuple[str, int, int], bool] = {}
 looks its decomposition up again, and parsing a 10k-line OBJ every time is wasted I/O."""
 
 
+def _digest_ok(path: Path) -> bool:
+    """The file's sha256 equals its sidecar's (an entry of an older version without one: True)."""
+    side = digest_path(path)
+    if not side.is_file():
+        return True
+    try:
+        return side.read_text().strip() == hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return False
+
+
 def valid_parts_file(path: str | Path) -> bool:
-    """True if ``path`` reads as a decomposition OBJ: at least one part, every part with >= 4
-    finite vertices and >= 4 faces indexing them. A garbled cache entry made pybullet segfault."""
+    """True if ``path`` matches its content hash (``digest_path``, written with it) and reads as a
+    decomposition OBJ: at least one part, every part with >= 4 finite vertices and >= 4 faces
+    indexing them. A garbled cache entry made pybullet segfault; a truncated or edited one that
+    still parses fails the hash."""
     try:
         st = Path(path).stat()
     except OSError:
@@ -105,7 +127,7 @@ def valid_parts_file(path: str | Path) -> bool:
     key = (str(path), st.st_mtime_ns, st.st_size)
     if key not in _CHECKED:
         try:
-            parts = load_parts(path)
+            parts = load_parts(path) if _digest_ok(Path(path)) else []
         except (OSError, ValueError, IndexError, UnicodeDecodeError):
             parts = []
         _CHECKED[key] = bool(parts) and all(

@@ -220,6 +220,10 @@ def test_corrupt_cached_decomposition_is_rebuilt(tmp_path, monkeypatch):
         path.write_bytes(garbage)
         assert not valid_parts_file(path)
         assert decomposition(box) == path and path.read_bytes() == good  # rebuilt, same content
+    edited = good.replace(b"0.0", b"0.5", 3)  # still a well-formed decomposition, but not the one cached
+    path.write_bytes(edited)
+    assert not valid_parts_file(path)  # the content hash beside it catches what parsing cannot
+    assert decomposition(box) == path and path.read_bytes() == good
     small = simplified(path, 0.0005)
     small.write_bytes(b"v nan nan nan\n")
     assert valid_parts_file(simplified(path, 0.0005))
