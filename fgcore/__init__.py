@@ -4,8 +4,19 @@ Packages by concern: ``dataset`` (procedural shapes, loaders, augmentation), ``r
 ``views`` (single-view depth and the MCAP camera recording), ``sim`` (pybullet grasp
 simulator), ``geometry`` (pose, completion, mesh extraction, confidence), ``primitives``
 (sphere primitives and segmentation), ``nsgf`` (the Neural Surface Grasping Field),
-``transfer`` and ``evaluation``. Shared plumbing: ``errors``, ``config``, ``artifacts``,
+``transfer`` and ``evaluation``; ``predict`` (``GraspPredictor``, the Python API). Shared plumbing: ``errors``, ``config``, ``artifacts``,
 ``gripper``, ``transforms``.
 """
 
 __version__ = "0.1.0"
+
+__all__ = ["GraspPredictor", "Grasps"]
+
+
+def __getattr__(name: str):
+    """``from fgcore import GraspPredictor`` without loading torch on ``import fgcore``."""
+    if name in ("GraspPredictor", "Grasps"):
+        from fgcore.predict import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'fgcore' has no attribute {name!r}")

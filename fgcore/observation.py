@@ -23,7 +23,10 @@ from fgcore.transforms import make_transform
 
 @dataclass(frozen=True)
 class Intrinsics:
-    """Pinhole intrinsics of the depth image (pixels)."""
+    """Pinhole intrinsics of the depth image (pixels; OpenCV convention: integer pixel
+    coordinates are pixel centres, (0, 0) the centre of the top-left pixel) and optional lens
+    distortion ``D`` (plumb_bob / Brown-Conrady: k1, k2, p1, p2[, k3], as ROS ``CameraInfo`` and
+    Foxglove ``CameraCalibration`` carry it; empty = none)."""
 
     fx: float
     fy: float
@@ -31,6 +34,7 @@ class Intrinsics:
     cy: float
     width: int
     height: int
+    D: tuple[float, ...] = ()
 
     @property
     def K(self) -> np.ndarray:
@@ -60,13 +64,19 @@ def load_intrinsics(path: str | Path) -> Intrinsics:
     for key in ("width", "height"):
         if float(values[key]) != int(values[key]):
             raise FuncGraspError(f"{path}: key {key!r} must be an integer, got {values[key]!r}")
-    return Intrinsics(float(values["fx"]), float(values["fy"]), float(values["cx"]), float(values["cy"]), int(values["width"]), int(values["height"]))
+    D = data.get("D", [])
+    if not isinstance(D, list) or len(D) not in (0, 4, 5, 8) or not all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in D):
+        raise FuncGraspError(f"{path}: key 'D' must be a list of 4, 5 or 8 distortion numbers (k1, k2, p1, p2[, k3, ...]), got {D!r}")
+    return Intrinsics(float(values["fx"]), float(values["fy"]), float(values["cx"]), float(values["cy"]), int(values["width"]),
+                      int(values["height"]), tuple(float(x) for x in D))
 
 
-def load_depth(path: str | Path) -> np.ndarray:
+def load_depth(path: str | Path, png_scale: float = 0.001) -> np.ndarray:
     """Read a depth image -> (H, W) float32 metres with 0 for no return.
 
-    ``.png``: 16-bit, millimetres. ``.npy``: float, metres. All-zero/NaN depth is an error.
+    ``.png``: 16-bit, ``png_scale`` metres per unit (default millimetres). ``.npy``: float,
+    metres. All-zero/NaN depth is an error.
     """
     path = Path(path)
     if not path.is_file():
@@ -90,7 +100,7 @@ def load_depth(path: str | Path) -> np.ndarray:
             raise FuncGraspError(f"{path}: not a readable PNG") from None
         if arr.ndim != 2 or arr.dtype != np.uint16:
             raise FuncGraspError(f"{path}: expected a 16-bit single-channel PNG in millimetres, got {arr.dtype} {arr.shape}")
-        depth = arr.astype(np.float32) / 1000.0
+        depth = (arr.astype(np.float64) * png_scale).astype(np.float32) if png_scale != 0.001 else arr.astype(np.float32) / 1000.0
     else:
         raise FuncGraspError(f"{path}: unsupported depth format {suffix!r} (use .png in mm or .npy in m)")
     depth = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
@@ -155,6 +165,36 @@ def check_depth_range(depth: np.ndarray, name: str) -> None:
     if not (lo <= med <= hi):
         raise FuncGraspError(f"{name}: median depth {med:.4g} m is not a table-top scene (expected {lo}-{hi} m; "
                              "a .npy must hold metres, a PNG millimetres)")
+
+
+def distort_points(x: np.ndarray, y: np.ndarray, D) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised undistorted image coordinates -> distorted ones (plumb_bob / Brown-Conrady:
+    k1, k2, p1, p2[, k3[, k4, k5, k6]] as OpenCV's rational model with k4..k6 = 0 unless given)."""
+    d = list(D) + [0.0] * (8 - len(D))
+    k1, k2, p1, p2, k3, k4, k5, k6 = d
+    r2 = x * x + y * y
+    radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return xd, yd
+
+
+def undistort(depth: np.ndarray, K: np.ndarray, D, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """(H, W) depth (m) and optional mask of a distorted camera -> the same views as an ideal
+    pinhole camera with the same ``K``: each output pixel takes the nearest input pixel its ray
+    hits through the lens (nearest neighbour, so depth is never blended across an edge; depth is
+    z along the optical axis, which distortion does not change). Pixels whose ray leaves the
+    image get no return (0)."""
+    if not len(D) or not np.any(np.asarray(D, float)):
+        return depth, mask
+    h, w = depth.shape
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    xd, yd = distort_points((u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], D)
+    us, vs = np.rint(xd * K[0, 0] + K[0, 2]).astype(np.int64), np.rint(yd * K[1, 1] + K[1, 2]).astype(np.int64)
+    inside = (us >= 0) & (us < w) & (vs >= 0) & (vs < h)
+    us, vs = np.clip(us, 0, w - 1), np.clip(vs, 0, h - 1)
+    out = np.where(inside, depth[vs, us], 0).astype(depth.dtype)
+    return out, (None if mask is None else np.where(inside, np.asarray(mask, bool)[vs, us], False))
 
 
 def back_project(depth: np.ndarray, K: np.ndarray, mask: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

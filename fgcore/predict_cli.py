@@ -1,6 +1,7 @@
 """The ``funcgrasp predict`` command (not a DVC stage): grasps for a user's own depth frame or recording.
 
-Thin: parse options, load settings, call ``fgcore.predict.predict``, write, print the summary.
+Thin: parse options, load settings, call ``fgcore.predict.GraspPredictor`` (the Python API),
+write, print the summary.
 Heavy imports happen inside ``main`` so ``funcgrasp --help`` stays fast.
 """
 
@@ -14,8 +15,9 @@ import typer
 def main(
     category: str = typer.Option(..., help="object category (a name under params.yaml categories: mug, bowl, bottle by default)"),
     out: str = typer.Option(..., help="output folder (created or replaced atomically): grasps.parquet, scene.mcap, best.png, summary.json"),
-    depth: Optional[str] = typer.Option(None, help="depth image: 16-bit PNG in millimetres or float .npy in metres (0/NaN = no return)"),
-    intrinsics: Optional[str] = typer.Option(None, help="intrinsics JSON {fx, fy, cx, cy, width, height} (with --depth)"),
+    depth: Optional[str] = typer.Option(None, help="depth image: 16-bit PNG in millimetres (see --depth-scale) or float .npy in metres (0/NaN = no return)"),
+    depth_scale: float = typer.Option(0.001, help="metres per unit of a 16-bit depth PNG (0.001 = millimetres)"),
+    intrinsics: Optional[str] = typer.Option(None, help="intrinsics JSON {fx, fy, cx, cy, width, height[, D: plumb_bob k1 k2 p1 p2 k3]} (with --depth)"),
     mask: Optional[str] = typer.Option(None, help="instance mask PNG, non-zero = object (default: segment the object from the table)"),
     T_world_cam: Optional[str] = typer.Option(None, "--T-world-cam", help="camera pose as JSON 4x4 or .npy (default: the table plane from the depth)"),
     mcap: Optional[str] = typer.Option(None, help="an MCAP recording with depth/calibration (and mask) topics instead of --depth"),
@@ -30,18 +32,26 @@ def main(
     params: Optional[str] = typer.Option("params.yaml", help="params file (sections base, predict, transfer, sim, infer_geometry); "
                                                              "missing sections take defaults"),
     seed: Optional[int] = typer.Option(None, help="random seed (default: base.seed of the params file)"),
+    format: str = typer.Option("", "--format", help="extra exports, comma separated: acronym (grasps.h5 + mesh.ply), contact_graspnet (grasps_cgn.npz)"),
 ) -> None:
     """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen object of a known category."""
     import dataclasses
     import logging
+    import math
     import time
     from pathlib import Path
 
-    from fgcore.config import rng as make_rng
     from fgcore.errors import FuncGraspError
-    from fgcore.predict import Bundle, Observation, check_out_dir, format_summary, load_settings, predict, write_outputs
+    from fgcore.predict import Bundle, GraspPredictor, Observation, check_out_dir, format_summary, load_settings, write_outputs
+    from fgcore.predict.outputs import EXPORTS
 
     check_out_dir(out)
+    formats = tuple(f.strip() for f in format.split(",") if f.strip())
+    for f in formats:
+        if f not in EXPORTS:
+            raise FuncGraspError(f"--format: unknown format {f!r} (known: {', '.join(EXPORTS)})")
+    if not (math.isfinite(depth_scale) and 0 < depth_scale < 1e3):
+        raise FuncGraspError(f"--depth-scale: must be a positive number of metres per unit, got {depth_scale}")
     if view_index < 0:
         raise FuncGraspError(f"--view-index: must be >= 0, got {view_index}")
     if params and not Path(params).is_file():
@@ -53,15 +63,15 @@ def main(
     if seed is not None:
         settings = dataclasses.replace(settings, base=dataclasses.replace(settings.base, seed=int(seed)))
     p = lambda s: Path(s) if s else None  # noqa: E731
-    obs = Observation(depth=p(depth), intrinsics=p(intrinsics), mask=p(mask), T_world_cam=p(T_world_cam), mcap=p(mcap),
+    obs = Observation(depth=p(depth), depth_scale=depth_scale, intrinsics=p(intrinsics), mask=p(mask), T_world_cam=p(T_world_cam), mcap=p(mcap),
                       topic_prefix=topic_prefix, frame=frame, view_index=view_index, log_time_ns=log_time_ns,
                       depth_topic=depth_topic, mask_topic=mask_topic, calibration_topic=calibration_topic)
     if not Path(bundle).is_dir():
         raise FuncGraspError(f"{bundle}: bundle folder not found (run `dvc repro` or pass --bundle)")
     logging.getLogger("fgcore").setLevel(logging.WARNING)
-    result = predict(obs, category, Bundle(Path(bundle)), settings, make_rng(settings.base, "predict", category), progress=True)
+    result = GraspPredictor(Bundle(Path(bundle)), category, settings).predict_observation(obs, progress=True).result
     t = time.perf_counter()
-    s = write_outputs(result, out, settings.predict)
+    s = write_outputs(result, out, settings.predict, formats)
     s["timings_s"]["write"] = time.perf_counter() - t
     typer.echo(format_summary(s))
-    typer.echo(f"wrote {Path(out) / 'grasps.parquet'}, scene.mcap, best.png, summary.json")
+    typer.echo(f"wrote {Path(out) / 'grasps.parquet'}, scene.mcap, best.png, summary.json" + "".join(f", {EXPORTS[f]}" for f in formats))

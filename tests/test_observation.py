@@ -110,3 +110,77 @@ def test_file_loaders_and_bad_inputs(tmp_path):
     Image.fromarray(np.zeros((10, 10), np.uint8)).save(tmp_path / "m.png")
     with pytest.raises(FuncGraspError, match="m.png: mask is 10x10 but depth is 320x240"):
         load_mask(tmp_path / "m.png", (240, 320))
+
+
+# ---- lens distortion (plumb_bob) -----------------------------------------------------------
+
+D_LENS = (-0.28, 0.09, 0.0008, -0.0005, -0.012)  # a typical wide-angle RGB-D lens (k1, k2, p1, p2, k3)
+
+
+def _plane_depth(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Depth z (m) along normalised rays (x, y, 1) of a tilted plane 0.8 m ahead, with a 6 cm step."""
+    n, d = np.array([0.1, -0.25, 1.0]), 0.8
+    z = d / (n[0] * x + n[1] * y + n[2])
+    return np.where((np.abs(x) < 0.1) & (np.abs(y) < 0.1), z - 0.06, z)
+
+
+def _undistorted_rays(xd: np.ndarray, yd: np.ndarray, D, iters: int = 30) -> tuple[np.ndarray, np.ndarray]:
+    """Invert the distortion (fixed point, as OpenCV's undistortPoints)."""
+    from fgcore.observation import distort_points
+
+    x, y = xd.copy(), yd.copy()
+    for _ in range(iters):
+        xx, yy = distort_points(x, y, D)
+        x, y = x + (xd - xx), y + (yd - yy)
+    return x, y
+
+
+def test_undistortion_gives_the_pinhole_cloud():
+    """A depth camera with a distorted lens sees a plane with a step; undistorting its image
+    gives the ideal pinhole camera's image of the same scene (nearest neighbour: within a pixel)."""
+    from fgcore.observation import back_project, distort_points, undistort
+
+    h, w = 240, 320
+    K = np.array([[250.0, 0, 160.0], [0, 250.0, 120.0], [0, 0, 1]])
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    xd, yd = (u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1]
+    x, y = _undistorted_rays(xd, yd, D_LENS)
+    np.testing.assert_allclose(np.stack(distort_points(x, y, D_LENS)), np.stack([xd, yd]), atol=1e-9)  # the inversion is exact
+    distorted = _plane_depth(x, y).astype(np.float32)  # what the real (distorted) camera records
+    ideal = _plane_depth(xd, yd).astype(np.float32)  # an ideal pinhole camera at the same pixels
+    mask = (np.abs(x) < 0.1) & (np.abs(y) < 0.1)
+    fixed, fixed_mask = undistort(distorted, K, D_LENS, mask)
+    valid = fixed > 0
+    assert valid.mean() > 0.9  # the image corners a barrel lens does not see become holes
+    step = np.abs(np.diff(ideal, axis=0, prepend=ideal[:1])) + np.abs(np.diff(ideal, axis=1, prepend=ideal[:, :1])) > 0.01
+    near_edge = np.zeros_like(step)
+    for dv in (-1, 0, 1):
+        for du in (-1, 0, 1):
+            near_edge |= np.roll(np.roll(step, dv, 0), du, 1)
+    err = np.abs(fixed - ideal)[valid & ~near_edge]
+    assert np.median(err) < 1e-3 and err.max() < 0.01  # off the step edges: within a pixel of the slope
+    # no blending across the step: every undistorted depth is one the camera recorded
+    assert np.isin(fixed[valid], distorted).all()
+    assert abs(int(fixed_mask.sum()) - int(((np.abs(xd) < 0.1) & (np.abs(yd) < 0.1)).sum())) < 0.05 * fixed_mask.sum()
+    # the clouds: the same pixels back-projected agree with the ideal camera's
+    p_fix, _ = back_project(np.where(near_edge, 0, fixed), K)
+    p_ideal, _ = back_project(np.where(near_edge | ~valid, 0, ideal), K)
+    assert len(p_fix) == len(p_ideal) and np.median(np.linalg.norm(p_fix - p_ideal, axis=1)) < 1e-3
+    # without distortion nothing changes
+    same, same_mask = undistort(distorted, K, (), mask)
+    assert same is distorted and same_mask is mask
+
+
+def test_intrinsics_distortion_and_depth_scale(tmp_path):
+    from fgcore.observation import load_depth, load_intrinsics
+
+    p = tmp_path / "K.json"
+    p.write_text(json.dumps({"fx": 500, "fy": 500, "cx": 320, "cy": 240, "width": 640, "height": 480, "D": list(D_LENS)}))
+    assert load_intrinsics(p).D == D_LENS
+    p.write_text(json.dumps({"fx": 500, "fy": 500, "cx": 320, "cy": 240, "width": 640, "height": 480, "D": [1, 2]}))
+    with pytest.raises(FuncGraspError, match="key 'D' must be a list of 4, 5 or 8"):
+        load_intrinsics(p)
+    png = tmp_path / "d.png"
+    Image.fromarray(np.full((4, 4), 8000, np.uint16)).save(png)  # 0.1 mm units (some Intel cameras)
+    assert load_depth(png, png_scale=0.0001)[0, 0] == pytest.approx(0.8)
+    assert load_depth(png)[0, 0] == pytest.approx(8.0)

@@ -454,3 +454,59 @@ def test_predict_best_grasp_holds_on_the_true_mesh(scene, full_bundle, tmp_path)
         res = run_trials(mesh, T[:top], None if open_start else w[:top], sim, SerialRunner(), progress=False)
         print(name, f"{len(T)} grasps; best {top} on the true mesh:", [r.reason for r in res])
         assert any(r.success for r in res), (name, res)
+
+
+# ---- the Python API (GraspPredictor), exports, the README example ---------------------------
+
+
+@pytest.mark.slow
+def test_api_gives_the_clis_grasps_and_exports_round_trip(scene, tiny_bundle, tmp_path):
+    """GraspPredictor.predict on arrays = funcgrasp predict on the same frame as files (same bytes);
+    the ACRONYM h5 and Contact-GraspNet npz exports read back equal."""
+    import h5py
+
+    from fgcore import GraspPredictor
+    from fgcore.grasps import read_grasps
+
+    mesh, T_wo, T_wc, depth, mask = scene
+    bundle, params = tiny_bundle
+    f = write_files(tmp_path / "in", depth, mask, T_wc)
+    out = tmp_path / "cli"
+    code, text = run_cli(["predict", "--category", "mug", "--bundle", str(bundle), "--params", str(params), "--out", str(out),
+                          "--depth", str(f["depth"]), "--intrinsics", str(f["intrinsics"]), "--mask", str(f["mask"]),
+                          "--T-world-cam", str(f["T_world_cam"]), "--format", "acronym,contact_graspnet"])
+    assert code == 0, text
+    predictor = GraspPredictor.load(bundle, "mug", params)
+    grasps = predictor.predict(np.load(f["depth"]), K, mask=mask, T_world_cam=T_wc, view_id="depth")
+    grasps.to_parquet(tmp_path / "api.parquet")
+    assert (tmp_path / "api.parquet").read_bytes() == (out / "grasps.parquet").read_bytes()
+    assert len(grasps) == read_grasps(out / "grasps.parquet").num_rows
+    assert grasps.T_cam_gripper.shape == (len(grasps), 4, 4) and list(grasps.rank) == list(range(len(grasps)))
+    np.testing.assert_allclose(grasps.T_world_gripper, T_wc @ grasps.T_cam_gripper, atol=1e-9)
+    with h5py.File(out / "grasps.h5", "r") as h5:
+        np.testing.assert_array_equal(h5["grasps/transforms"][()], grasps.T_obj_gripper)
+        np.testing.assert_array_equal(h5["grasps/qualities/funcgrasp/confidence"][()], grasps.score)
+        assert h5["object/file"][()].decode() == "mesh.ply" and (out / "mesh.ply").is_file()
+    cgn = np.load(out / "grasps_cgn.npz", allow_pickle=False)
+    np.testing.assert_array_equal(cgn["pred_grasps_cam"], grasps.T_cam_gripper)
+    np.testing.assert_array_equal(cgn["gripper_openings"], grasps.width)
+    np.testing.assert_allclose(cgn["contact_pts"], grasps.contact_cam)
+    again = predictor.predict(np.load(f["depth"]), K, mask=mask, T_world_cam=T_wc, view_id="depth")  # warm: same frame, same grasps
+    np.testing.assert_array_equal(again.T_cam_gripper, grasps.T_cam_gripper)
+
+
+def _readme_example() -> str:
+    text = (ROOT / "README.md").read_text()
+    start = text.index("<!-- api-example -->")
+    block = text[start:].split("```python\n", 1)[1].split("```", 1)[0]
+    return block
+
+
+@pytest.mark.slow
+def test_readme_api_example_runs(tiny_bundle, tmp_path, monkeypatch):
+    bundle, params = tiny_bundle
+    monkeypatch.chdir(tmp_path)
+    code = _readme_example().replace('"artifacts"', repr(str(bundle))).replace('"params.yaml"', repr(str(params)))
+    namespace: dict = {}
+    exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 (the README's own example)
+    assert (tmp_path / "grasps_cgn.npz").is_file() and "grasps" in namespace

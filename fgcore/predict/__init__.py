@@ -25,20 +25,22 @@ Trained artifacts come from ``artifacts/`` or a bundle folder with the same layo
 (``Bundle``); a missing one is a one-line error naming the file and its ``dvc repro`` target.
 
 Modules by concern: ``settings`` (params), ``frame`` (observation -> view), ``bundle`` (trained
-artifacts and models), ``core`` (``predict``), ``outputs`` (files). Their public names are
+artifacts and models), ``core`` (``predict``), ``outputs`` (files), ``api`` (``GraspPredictor``:
+load once, predict per frame). Their public names are
 re-exported here.
 """
 
 from __future__ import annotations
 
+from fgcore.predict.api import GraspPredictor, Grasps
 from fgcore.predict.bundle import Bundle, Models, load_models
 from fgcore.predict.core import PredictResult, below_table, decimate, predict
-from fgcore.predict.frame import Observation, ObservedView, load_T_world_cam, observe
+from fgcore.predict.frame import Observation, ObservedView, load_T_world_cam, observe, observe_arrays
 from fgcore.predict.outputs import check_out_dir, format_summary, save_best_png, summary, write_outputs, write_scene
 from fgcore.predict.settings import PredictConfig, Settings, load_settings
 
 __all__ = [
-    "Bundle", "Models", "load_models", "PredictResult", "below_table", "decimate", "predict", "Observation",
+    "GraspPredictor", "Grasps", "observe_arrays", "Bundle", "Models", "load_models", "PredictResult", "below_table", "decimate", "predict", "Observation",
     "ObservedView", "load_T_world_cam", "observe", "check_out_dir", "format_summary", "save_best_png", "summary",
     "write_outputs", "write_scene", "PredictConfig", "Settings", "load_settings",
 ]

@@ -29,6 +29,8 @@ class Observation:
     """
 
     depth: Path | None = None
+    depth_scale: float = 0.001
+    """Metres per unit of a 16-bit depth PNG (0.001: millimetres; a ``.npy`` is always metres)."""
     intrinsics: Path | None = None
     mask: Path | None = None
     T_world_cam: Path | None = None
@@ -119,23 +121,20 @@ def observe(obs: Observation, cfg: PredictConfig, seed: int = 0) -> ObservedView
 
     Raises a one-line ``FuncGraspError`` for: no or two observation sources, missing files, depth
     without valid pixels or at an impossible range, implausible focal lengths, intrinsics or mask
-    of another size, an empty or too small mask, no
-    object on the table, a non-rigid ``T_world_cam``, a view index / log time not in the recording.
+    of another size, an empty or too small mask, no object on the table, a non-rigid
+    ``T_world_cam``, a view index / log time not in the recording.
     """
     from fgcore import observation as ob
-    from fgcore.views import View
 
     if obs.mcap is not None and obs.depth is not None:
         raise FuncGraspError("observation: give either --depth (with --intrinsics) or --mcap, not both")
     if obs.mcap is None and obs.depth is None:
         raise FuncGraspError("observation: give --depth with --intrinsics, or --mcap")
+    D: tuple[float, ...] = ()
     if obs.mcap is not None:
         v = _pick_view(obs)
         depth, K, frame_id = np.where(np.isfinite(v.depth) & (v.depth > 0), v.depth, 0).astype(np.float32), v.K, v.frame_id
         where = f"{obs.mcap} view {v.view_id}"
-        if not (depth > 0).any():
-            raise FuncGraspError(f"{where}: depth has no valid pixel (all zero or NaN)")
-        ob.check_focal(K, depth.shape, where)
         mask, mask_source = (v.mask, "recording") if v.mask is not None else (None, None)
         has_tf = not np.array_equal(v.T_world_cam, np.eye(4))  # read_views gives identity without a /tf chain
         T_wc, world_source = (v.T_world_cam, "recording") if has_tf else (None, None)
@@ -143,32 +142,77 @@ def observe(obs: Observation, cfg: PredictConfig, seed: int = 0) -> ObservedView
     else:
         if obs.intrinsics is None:
             raise FuncGraspError(f"{obs.depth}: --intrinsics is required with --depth")
-        depth = ob.load_depth(obs.depth)
+        depth = ob.load_depth(obs.depth, obs.depth_scale)
         intr = ob.load_intrinsics(obs.intrinsics)
         ob.check_intrinsics(depth, intr, str(obs.intrinsics))
-        K, frame_id, where = intr.K, "camera", str(obs.depth)
+        K, frame_id, where, D = intr.K, "camera", str(obs.depth), intr.D
         mask = mask_source = T_wc = world_source = None
         view_id, log_time, object_id = Path(obs.depth).stem, 0, None
-    ob.check_depth_range(depth, where)
     if obs.mask is not None:
         mask, mask_source = ob.load_mask(obs.mask, depth.shape), "given"
-        where = str(obs.mask)
     if obs.T_world_cam is not None:
         T_wc, world_source = load_T_world_cam(obs.T_world_cam), "given"
+    return observe_arrays(depth, K, cfg, mask=mask, T_world_cam=T_wc, dist_coeffs=D, seed=seed, view_id=view_id, where=where,
+                          mask_where=str(obs.mask) if obs.mask is not None else None, frame_id=frame_id, log_time_ns=log_time,
+                          object_id=object_id, mask_source=mask_source or "given", world_source=world_source or "given")
+
+
+def _as_depth(depth, where: str) -> np.ndarray:
+    d = np.asarray(depth)
+    if d.ndim != 2 or not np.issubdtype(d.dtype, np.floating):
+        raise FuncGraspError(f"{where}: depth must be an (H, W) float array in metres, got {d.dtype} {d.shape}")
+    return np.where(np.isfinite(d) & (d > 0), d, 0).astype(np.float32)
+
+
+def _as_K(K, where: str) -> np.ndarray:
+    K = np.asarray(K, dtype=np.float64)
+    if K.shape != (3, 3) or not np.isfinite(K).all() or K[2, 2] != 1 or K[0, 1] or K[1, 0] or K[2, 0] or K[2, 1]:
+        raise FuncGraspError(f"{where}: K must be a finite pinhole matrix [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {K.tolist()}")
+    return K
+
+
+def observe_arrays(depth: np.ndarray, K: np.ndarray, cfg: PredictConfig, *, mask: np.ndarray | None = None,
+                   T_world_cam: np.ndarray | None = None, dist_coeffs=None, seed: int = 0, view_id: str = "frame",
+                   where: str = "observation", mask_where: str | None = None, frame_id: str = "camera", log_time_ns: int = 0,
+                   object_id: str | None = None, mask_source: str = "given", world_source: str = "given") -> ObservedView:
+    """An ObservedView from arrays: depth (H, W) metres (0/NaN = no return), K (3, 3), optional mask
+    (H, W) (non-zero = object; default: segmented from the table), ``T_world_cam`` (4, 4) rigid
+    (default: the fitted table plane as the world, z up) and lens distortion ``dist_coeffs``
+    (plumb_bob k1, k2, p1, p2[, k3]: depth and mask are undistorted first, ``observation.undistort``).
+    One-line ``FuncGraspError`` naming ``where`` (the depth's source; ``mask_where`` the mask's)
+    for impossible input."""
+    from fgcore import observation as ob
+    from fgcore.transforms import is_rigid
+    from fgcore.views import View
+
+    depth, K = _as_depth(depth, where), _as_K(K, where)
+    if not (depth > 0).any():
+        raise FuncGraspError(f"{where}: depth has no valid pixel (all zero or NaN)")
+    ob.check_focal(K, depth.shape, where)
+    ob.check_depth_range(depth, where)
+    if mask is not None:
+        mask = np.asarray(mask)
+        if mask.shape != depth.shape:
+            raise FuncGraspError(f"{mask_where or where}: mask is {mask.shape[1]}x{mask.shape[0]} but depth is {depth.shape[1]}x{depth.shape[0]}")
+        mask = mask.astype(bool)
+    if T_world_cam is not None:
+        T_world_cam = np.asarray(T_world_cam, dtype=np.float64)
+        if T_world_cam.shape != (4, 4) or not bool(is_rigid(T_world_cam, atol=1e-3)):
+            raise FuncGraspError(f"{where}: T_world_cam must be a rigid (4, 4) transform")
+    if dist_coeffs is not None and len(dist_coeffs):
+        depth, mask = ob.undistort(depth, K, tuple(float(x) for x in dist_coeffs), mask)
     plane = None
     if mask is None:
         mask, n, d = ob.segment_object(depth, K, cfg.segment, seed)
         mask_source, plane = "segmented", (n, d)
-        where = f"{where} (segmented mask)"
-    _check_mask(np.asarray(mask, bool), depth, cfg, where)
-    if T_wc is None:
+        mask_where = f"{where} (segmented mask)"
+    _check_mask(np.asarray(mask, bool), depth, cfg, mask_where or where)
+    if T_world_cam is None:
         if plane is None:  # a mask without a world frame: fit the table to the pixels outside it
             pts, _ = ob.back_project(depth, K, ~np.asarray(mask, bool))
             plane = ob.fit_table_plane(pts, cfg.segment, seed)
         obj_pts, _ = ob.back_project(depth, K, np.asarray(mask, bool))
-        T_wc, world_source = ob.table_frame(plane[0], plane[1], obj_pts), "table_plane"
-    view = View(view_id=view_id, depth=depth, K=K, T_world_cam=T_wc, mask=mask, object_id=object_id,
-                log_time_ns=int(log_time), frame_id=frame_id or "camera")
+        T_world_cam, world_source = ob.table_frame(plane[0], plane[1], obj_pts), "table_plane"
+    view = View(view_id=view_id, depth=depth, K=K, T_world_cam=T_world_cam, mask=mask, object_id=object_id,
+                log_time_ns=int(log_time_ns), frame_id=frame_id or "camera")
     return ObservedView(view, mask_source, world_source, plane)
-
-

@@ -170,9 +170,15 @@ def check_out_dir(out_dir: str | Path) -> Path:
     return out_dir
 
 
-def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig) -> dict:
+EXPORTS = {"acronym": "grasps.h5", "contact_graspnet": "grasps_cgn.npz"}
+"""``--format`` names -> the extra file written beside grasps.parquet (``Grasps.to_*``)."""
+
+
+def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig, formats: tuple[str, ...] = ()) -> dict:
     """Write grasps.parquet, scene.mcap, best.png, summary.json (byte-identical for the same
-    inputs) and timings.json into ``out_dir`` (replaced atomically as a whole) -> the summary dict."""
+    inputs), timings.json and the ``formats`` exports (``EXPORTS``: ``acronym`` -> grasps.h5 and
+    mesh.ply, ``contact_graspnet`` -> grasps_cgn.npz) into ``out_dir`` (replaced atomically as a
+    whole) -> the summary dict."""
     from fgcore.artifacts import atomic_dir, write_json
     from fgcore.grasps import write_grasps
 
@@ -184,4 +190,12 @@ def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig
         save_best_png(tmp / "best.png", result, cfg.figure_grasps)
         write_json({k: v for k, v in s.items() if k != "timings_s"}, tmp / "summary.json")  # deterministic
         write_json(s["timings_s"], tmp / "timings.json")  # wall-clock seconds: differs run to run
+        if formats:
+            from fgcore.predict.api import Grasps
+
+            grasps = Grasps.from_result(result)
+            if "acronym" in formats:
+                grasps.to_acronym_h5(tmp / EXPORTS["acronym"])
+            if "contact_graspnet" in formats:
+                grasps.to_contact_graspnet_npz(tmp / EXPORTS["contact_graspnet"])
     return s
