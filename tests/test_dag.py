@@ -56,7 +56,8 @@ def import_closure(entry: Path) -> set[Path]:
             f = _module_file(mod)
             if f is not None and f not in seen:
                 seen.add(f)
-                todo.append(f)
+                if f != ROOT / "fgcore" / "__init__.py":  # its only import is the lazy GraspPredictor (on attribute access)
+                    todo.append(f)
     return {p.relative_to(ROOT) for p in seen}
 
 
