@@ -5,12 +5,12 @@ PYTHON ?= python3
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 export PYTHONHASHSEED := 0
 
-.PHONY: repro test bench env clean-env
+.PHONY: repro test bench env clean-env constraints
 
-$(VENV)/.installed: pyproject.toml
+$(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
-	$(VENV)/bin/pip install -q -e '.[test]'
+	$(VENV)/bin/pip install -q -c constraints.txt -e '.[test]'
 	touch $@
 
 env: $(VENV)/.installed
@@ -27,3 +27,6 @@ bench: $(VENV)/.installed
 
 clean-env:
 	rm -rf $(VENV)
+
+constraints: $(VENV)/.installed
+	( sed -n '1,3p' constraints.txt; $(VENV)/bin/pip freeze --exclude-editable | sed 's#^ruff @ .*#ruff==0.17.7#' ) > constraints.new && mv constraints.new constraints.txt
