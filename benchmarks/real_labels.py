@@ -16,7 +16,8 @@ metric):
 - **label precision**: the share of predicted grasps within ``--radius`` (2 cm) of a successful
   label; **coverage**: the share of successful labels with a predicted grasp that close;
 - the same precision for the best-ranked grasp and the top 10;
-- FleX's own base rate (success share of its labels) for context.
+- FleX's own base rate (success share of its labels) for context, and the pose error (rotation
+  for mugs; the up axis alone for symmetric categories, whose yaw is arbitrary).
 
 Not measured here: simulated success on the true mesh (each real object needs a convex
 decomposition, about 25 min for 49 objects on 2 cores; ``python -m fgcore.sim.calibrate``
@@ -99,8 +100,10 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
         T_cam_obj_true = invert(view.T_world_cam) @ view.T_world_obj
         T_true = np.einsum("ij,njk->nik", invert(T_cam_obj_true), T_cam) if len(T_cam) else np.zeros((0, 4, 4))
         rot = np.clip((np.trace(res.T_cam_obj[:3, :3].T @ T_cam_obj_true[:3, :3]) - 1) / 2, -1, 1)
+        up = np.clip(res.T_cam_obj[:3, 2] @ T_cam_obj_true[:3, 2], -1, 1)  # symmetric categories: only the up axis is defined
         rows.append({"object": view.object_id, "category": category, "view": view.view_id, "wall_s": wall,
                      "flex_success_rate": base_rate, "pose_error_deg": float(np.degrees(np.arccos(rot))),
+                     "up_error_deg": float(np.degrees(np.arccos(up))), "symmetric": bool(spec.symmetric),
                      "pose_error_cm": float(100 * np.linalg.norm(res.T_cam_obj[:3, 3] - T_cam_obj_true[:3, 3])),
                      **label_scores(T_true, T_success, radius)})
         logging.getLogger("real_labels").info("%s: %d grasps, precision %s, coverage %s (%.1f s)", view.view_id,
@@ -123,7 +126,8 @@ def summarize(rows: list[dict]) -> dict:
             "best_grasp_hit_rate": float(np.mean([r["best_hit"] for r in scored])) if scored else None,
             "top10_precision_mean": float(np.mean([r["top10_precision"] for r in scored])) if scored else None,
             "grasps_per_view": float(np.mean([r["n_pred"] for r in rs])) if rs else 0.0,
-            "pose_error_deg_median": float(np.median([r["pose_error_deg"] for r in rs])) if rs else None,
+            "pose_error_deg_median": float(np.median([r["up_error_deg" if r["symmetric"] else "pose_error_deg"] for r in rs])) if rs else None,
+            "up_error_deg_median": float(np.median([r["up_error_deg"] for r in rs])) if rs else None,
             "flex_success_rate_mean": float(np.mean([r["flex_success_rate"] for r in rs])) if rs else None,
         }
     return out
