@@ -4,8 +4,9 @@
 [--views 1] [--seed 0] [--limit N] [--out benchmarks/results/real_labels.json]``
 
 Each ACRONYM object (default: ``../shared/data/acronym_more``, 45 objects, none of them a training
-shape: the default networks are trained on procedural shapes only) is canonicalised with its
-registry entry (up axis, mug handle to +x), observed the way the render stage observes (one
+shape: the default networks are trained on procedural shapes only) is canonicalised: up axis
+found from its shape (``detect_up_axis``: acronym_more's up axes vary per object; ``--up
+registry`` uses the category's), mug handle to +x, observed the way the render stage observes (one
 table-top view: the render stage's camera sampler, sensor noise and true mask, upright on the
 table at a random yaw) and goes through ``fgcore.predict.predict`` with the trained bundle. The
 predicted grasps are mapped into the true canonical frame (``inv(T_cam_obj_true) @
@@ -69,27 +70,80 @@ def label_scores(T_pred: np.ndarray, T_success: np.ndarray, radius: float) -> di
             "n_pred": int(len(T_pred)), "n_success_labels": int(len(T_success))}
 
 
-def canonical_object(h5: Path, spec):
-    """(canonical mesh, successful FleX labels (S, 4, 4) in it, FleX success share) of an h5."""
+def cavity_depth(mesh, axis: int, sign: float, n: int = 15) -> float:
+    """Mean depth (share of the extent along ``axis``) that rays cast down ``-sign * axis`` through
+    the central 30 % of the cross-section travel before they hit the mesh: large on the open side
+    of a mug or bowl (into its cavity), about 0 on a closed side."""
+    lo, hi = mesh.bounds
+    c, ext = (lo + hi) / 2, hi - lo
+    others = [j for j in range(3) if j != axis]
+    g = np.linspace(-0.15, 0.15, n)
+    u, v = np.meshgrid(g * ext[others[0]], g * ext[others[1]])
+    o = np.zeros((u.size, 3))
+    o[:, others[0]], o[:, others[1]] = c[others[0]] + u.ravel(), c[others[1]] + v.ravel()
+    o[:, axis] = start = hi[axis] + 0.01 if sign > 0 else lo[axis] - 0.01
+    d = np.zeros(3)
+    d[axis] = -sign
+    locs, idx, _ = mesh.ray.intersects_location(o, np.tile(d, (len(o), 1)), multiple_hits=False)
+    return float(np.mean(np.abs(locs[:, axis] - start) - 0.01) / ext[axis]) if len(idx) else 0.0
+
+
+def symmetry_axis(mesh, n: int = 20000) -> tuple[int, np.ndarray]:
+    """The mesh axis (0, 1, 2) about which its silhouette is most rotationally uniform (median
+    absolute deviation of the largest radius over 36 angular bins), and the surface samples."""
+    import trimesh
+
+    pts, _ = trimesh.sample.sample_surface(mesh, n, seed=0)
+    scores = {}
+    for i in range(3):
+        q = pts[:, [j for j in range(3) if j != i]]
+        d = q - (q.max(0) + q.min(0)) / 2
+        r = np.linalg.norm(d, axis=1)
+        b = ((np.arctan2(d[:, 1], d[:, 0]) + np.pi) / (2 * np.pi) * 36).astype(int) % 36
+        rmax = np.array([r[b == k].max() if (b == k).any() else 0.0 for k in range(36)])
+        scores[i] = float(np.median(np.abs(rmax - np.median(rmax))) / np.median(rmax))
+    return min(scores, key=scores.get), pts
+
+
+def detect_up_axis(mesh, open_top: bool) -> str:
+    """The up axis ("z", "-y", ...) of a mesh found from its shape (acronym_more's up axes vary
+    per object, its README): an open object (mug, bowl) opens upwards, where rays go deepest; a
+    closed one (bottle) stands on its symmetry axis with the narrow end (neck) up."""
+    if open_top:
+        _, i, s = max((cavity_depth(mesh, i, s), i, s) for i in range(3) for s in (1.0, -1.0))
+        return ("" if s > 0 else "-") + "xyz"[i]
+    i, pts = symmetry_axis(mesh)
+    h = pts[:, i]
+    span = h.max() - h.min()
+    top, bottom = (h > h.max() - 0.2 * span).sum(), (h < h.min() + 0.2 * span).sum()
+    return ("" if top < bottom else "-") + "xyz"[i]
+
+
+def canonical_object(h5: Path, spec, up: str = "detect"):
+    """(canonical mesh, successful FleX labels (S, 4, 4) in it, FleX success share, up axis used)
+    of an h5; ``up``: "detect" (from the shape) or "registry" (the category's ``up_axis``)."""
     from fgcore.acronym import load_acronym_mesh, read_acronym
     from fgcore.dataset.canonical import canonicalize, detect_handle_axis
 
     g = read_acronym(h5)
     mesh_src = load_acronym_mesh(h5)
-    front = detect_handle_axis(mesh_src, spec.up_axis) if spec.front == "handle" else None
-    mesh, T_canon_src = canonicalize(mesh_src, spec.up_axis, front)
+    up_axis = detect_up_axis(mesh_src, open_top=not spec.symmetric or spec.size_measure == "diameter") \
+        if up == "detect" else spec.up_axis
+    front = detect_handle_axis(mesh_src, up_axis) if spec.front == "handle" else None
+    mesh, T_canon_src = canonicalize(mesh_src, up_axis, front)
     T = np.einsum("ij,njk->nik", T_canon_src, g.transforms)
-    return mesh, T[g.success], float(np.mean(g.success))
+    return mesh, T[g.success], float(np.mean(g.success)), up_axis
 
 
-def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, radius: float, views: int) -> list[dict]:
+def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, radius: float, views: int,
+                 up: str = "detect") -> list[dict]:
     """Observe one real object ``views`` times, predict, score each view against the labels."""
     from fgcore.predict import ObservedView, predict
     from fgcore.render.render import render_object_views
     from fgcore.transforms import invert
 
     spec = settings.base.category(category)
-    mesh, T_success, base_rate = canonical_object(h5, spec)
+    mesh, T_success, base_rate, up_axis = canonical_object(h5, spec, up)
     rows = []
     for view in render_object_views(mesh, views, render_cfg, rng, object_id=h5.stem.split("_")[0] + "_" + h5.stem.split("_")[1][:8],
                                     category=category):
@@ -101,7 +155,7 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
         T_true = np.einsum("ij,njk->nik", invert(T_cam_obj_true), T_cam) if len(T_cam) else np.zeros((0, 4, 4))
         rot = np.clip((np.trace(res.T_cam_obj[:3, :3].T @ T_cam_obj_true[:3, :3]) - 1) / 2, -1, 1)
         up = np.clip(res.T_cam_obj[:3, 2] @ T_cam_obj_true[:3, 2], -1, 1)  # symmetric categories: only the up axis is defined
-        rows.append({"object": view.object_id, "category": category, "view": view.view_id, "wall_s": wall,
+        rows.append({"object": view.object_id, "category": category, "view": view.view_id, "wall_s": wall, "up_axis": up_axis,
                      "flex_success_rate": base_rate, "pose_error_deg": float(np.degrees(np.arccos(rot))),
                      "up_error_deg": float(np.degrees(np.arccos(up))), "symmetric": bool(spec.symmetric),
                      "pose_error_cm": float(100 * np.linalg.norm(res.T_cam_obj[:3, 3] - T_cam_obj_true[:3, 3])),
@@ -147,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--radius", type=float, default=0.02)
     ap.add_argument("--limit", type=int, default=0, help="at most this many objects per category (0 = all)")
+    ap.add_argument("--up", choices=("detect", "registry"), default="detect",
+                    help="each object's up axis: found from its shape (acronym_more's vary per object) or the registry's")
     ap.add_argument("--out", default=str(OUT))
     a = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
@@ -168,8 +224,8 @@ def main(argv: list[str] | None = None) -> int:
             continue
         per_cat[cat] = per_cat.get(cat, 0) + 1
         rng = make_rng(settings.base, "real_labels", h5.name, a.seed)
-        rows += score_object(h5, cat, bundle, settings, render_cfg, rng, a.radius, a.views)
-    result = {"benchmark": "real_labels", "radius_m": a.radius, "views_per_object": a.views, "seed": a.seed,
+        rows += score_object(h5, cat, bundle, settings, render_cfg, rng, a.radius, a.views, a.up)
+    result = {"benchmark": "real_labels", "radius_m": a.radius, "views_per_object": a.views, "seed": a.seed, "up": a.up,
               "roots": [str(Path(r).resolve().relative_to(ROOT.parent)) if Path(r).resolve().is_relative_to(ROOT.parent) else r
                         for r in a.roots],
               "objects": sum(per_cat.values()), "wall_s": time.perf_counter() - t0, "machine": platform.processor() or platform.machine(),
