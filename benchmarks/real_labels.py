@@ -21,7 +21,7 @@ metric):
   for mugs; the up axis alone for symmetric categories, whose yaw is arbitrary).
 
 Not measured here: simulated success on the true mesh (each real object needs a convex
-decomposition, about 25 min for 49 objects on 2 cores; ``python -m fgcore.sim.calibrate``
+decomposition, about 25 min for 49 objects on 2 cores, measured 15 Dec 2026; ``python -m fgcore.sim.calibrate``
 shows how far our simulator agrees with these labels).
 """
 

@@ -35,14 +35,14 @@ def main(
     format: str = typer.Option("", "--format", help="extra exports, comma separated: acronym (grasps.h5 + mesh.ply), contact_graspnet (grasps_cgn.npz)"),
 ) -> None:
     """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen object of a known category."""
-    import dataclasses
     import logging
     import math
     import time
     from pathlib import Path
 
     from fgcore.errors import FuncGraspError
-    from fgcore.predict import Bundle, GraspPredictor, Observation, check_out_dir, format_summary, load_settings, write_outputs
+    from fgcore.predict import Bundle, GraspPredictor, Observation, check_out_dir, format_summary, write_outputs
+    from fgcore.predict.settings import settings_for
     from fgcore.predict.outputs import EXPORTS
 
     check_out_dir(out)
@@ -54,14 +54,8 @@ def main(
         raise FuncGraspError(f"--depth-scale: must be a positive number of metres per unit, got {depth_scale}")
     if view_index < 0:
         raise FuncGraspError(f"--view-index: must be >= 0, got {view_index}")
-    if params and not Path(params).is_file():
-        if params != "params.yaml":
-            raise FuncGraspError(f"{params}: params file not found")
-        params = None  # outside a checkout: all defaults
-    settings = load_settings(params)
+    settings = settings_for(params or None, seed)
     settings.base.category(category)  # an unknown name is a one-line error naming the registry
-    if seed is not None:
-        settings = dataclasses.replace(settings, base=dataclasses.replace(settings.base, seed=int(seed)))
     p = lambda s: Path(s) if s else None  # noqa: E731
     obs = Observation(depth=p(depth), depth_scale=depth_scale, intrinsics=p(intrinsics), mask=p(mask), T_world_cam=p(T_world_cam), mcap=p(mcap),
                       topic_prefix=topic_prefix, frame=frame, view_index=view_index, log_time_ns=log_time_ns,

@@ -153,8 +153,8 @@ def _bundle_files() -> dict:
 
 def _predict_cases() -> list[tuple[str, list[str], dict, str]]:
     bundle = {f"b/{k}": v for k, v in _bundle_files().items()}
-    ok = {"depth.npy": _depth(), "K.json": json.dumps(K).encode(), **bundle}
-    base = ["predict", "--category", "mug", "--out", "out", "--bundle", "b", "--params", "nope_ok.yaml"]
+    ok = {"depth.npy": _depth(), "K.json": json.dumps(K).encode(), "defaults.yaml": {}, **bundle}  # an empty params file: all defaults
+    base = ["predict", "--category", "mug", "--out", "out", "--bundle", "b", "--params", "defaults.yaml"]
     obs = ["--depth", "depth.npy", "--intrinsics", "K.json"]
     mk = lambda **k: json.dumps({**K, **k}).encode()  # noqa: E731
     cases = [
@@ -192,11 +192,11 @@ def _predict_cases() -> list[tuple[str, list[str], dict, str]]:
         ("predict-mcap-missing", base + ["--mcap", "none.mcap"], ok, "none.mcap"),
         ("predict-mcap-garbled", base + ["--mcap", "rec.mcap"], {**ok, "rec.mcap": b"\x89MCAP0\r\n garbage"}, "rec.mcap"),
         ("predict-negative-view", base + ["--mcap", "rec.mcap", "--view-index", "-1"], ok, "--view-index: must be >= 0"),
-        ("predict-unknown-category", ["predict", "--category", "teapot", "--out", "out", "--bundle", "b", "--params", "nope_ok.yaml"] + obs, ok,
+        ("predict-unknown-category", ["predict", "--category", "teapot", "--out", "out", "--bundle", "b", "--params", "defaults.yaml"] + obs, ok,
          "unknown category 'teapot'"),
-        ("predict-no-bundle", ["predict", "--category", "mug", "--out", "out", "--bundle", "nob", "--params", "nope_ok.yaml"] + obs, ok,
+        ("predict-no-bundle", ["predict", "--category", "mug", "--out", "out", "--bundle", "nob", "--params", "defaults.yaml"] + obs, ok,
          "nob: bundle folder not found"),
-        ("predict-incomplete-bundle", ["predict", "--category", "mug", "--out", "out", "--bundle", "nob", "--params", "nope_ok.yaml"] + obs,
+        ("predict-incomplete-bundle", ["predict", "--category", "mug", "--out", "out", "--bundle", "nob", "--params", "defaults.yaml"] + obs,
          {**ok, "nob/x": b""}, "dvc repro train_pose@mug"),
         ("predict-out-is-file", base[:3] + ["--out", "depth.npy"] + base[5:] + obs, ok, "depth.npy: exists and is not an earlier predict output"),
         ("predict-out-not-empty", base[:3] + ["--out", "b"] + base[5:] + obs, ok, "b: exists and is not an earlier predict output"),
@@ -212,11 +212,6 @@ def _predict_cases() -> list[tuple[str, list[str], dict, str]]:
         ("predict-params-heights", ["predict", "--category", "mug", "--out", "out", "--bundle", "b", "--params", "p.yaml"] + obs,
          {**ok, "p.yaml": {"predict": {"segment": {"min_height": 0.5}}}}, "predict.segment.min_height"),
     ]
-    # "nope_ok.yaml" does not exist: predict then uses all defaults only for the literal default
-    # name params.yaml; any other missing name is an error, so the observation cases give it.
-    for c in cases:
-        if "nope_ok.yaml" in c[1] and "params" not in c[0]:
-            c[2]["nope_ok.yaml"] = {}
     return cases
 
 

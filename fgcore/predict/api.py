@@ -18,7 +18,6 @@ z up, z = 0 on the table); ``T_obj_gripper`` into the estimated canonical object
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.predict.bundle import Bundle, load_models
 from fgcore.predict.core import PredictResult, predict
 from fgcore.predict.frame import Observation, ObservedView, observe_arrays
-from fgcore.predict.settings import Settings, load_settings
+from fgcore.predict.settings import Settings, settings_for
 
 
 @dataclass
@@ -125,13 +124,7 @@ class GraspPredictor:
         params : a params.yaml (sections base, predict, transfer, sim, infer_geometry); None, or
         the default name when no such file exists, uses the defaults. seed : overrides base.seed.
         """
-        if params is not None and not Path(params).is_file():
-            if str(params) != "params.yaml":
-                raise FuncGraspError(f"{params}: params file not found")
-            params = None
-        settings = load_settings(params)
-        if seed is not None:
-            settings = dataclasses.replace(settings, base=dataclasses.replace(settings.base, seed=int(seed)))
+        settings = settings_for(params, seed)
         if not Path(bundle).is_dir():
             raise FuncGraspError(f"{bundle}: bundle folder not found (run `dvc repro` or pass --bundle)")
         self = cls(Bundle(Path(bundle)), category, settings, runner)
@@ -148,8 +141,7 @@ class GraspPredictor:
         plumb_bob k1, k2, p1, p2[, k3] (default none): depth and mask are undistorted first.
         """
         ov = observe_arrays(depth, K, self.settings.predict, mask=mask, T_world_cam=T_world_cam, dist_coeffs=dist_coeffs,
-                            seed=self.settings.base.seed, view_id=view_id, where=f"frame {view_id}",
-                            mask_source="given", world_source="given")
+                            seed=self.settings.base.seed, view_id=view_id, where=f"frame {view_id}")
         return self.predict_observation(ov, progress=progress)
 
     def predict_observation(self, obs: Observation | ObservedView, *, progress: bool = False) -> Grasps:

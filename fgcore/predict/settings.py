@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 
 from fgcore.config import check
+from fgcore.errors import FuncGraspError
 from fgcore.observation import SegmentConfig
 
 
@@ -55,6 +57,20 @@ class Settings:
     transfer: Any
     sim: Any
     geometry: Any
+
+
+def settings_for(params: str | Path | None = "params.yaml", seed: int | None = None) -> Settings:
+    """``load_settings`` as the command and the API use it: the default name ``params.yaml``
+    when no such file exists (outside a checkout) means all defaults, any other missing name is
+    an error; ``seed`` overrides ``base.seed``."""
+    if params is not None and not Path(params).is_file():
+        if str(params) != "params.yaml":
+            raise FuncGraspError(f"{params}: params file not found")
+        params = None
+    settings = load_settings(params)
+    if seed is not None:
+        settings = dataclasses.replace(settings, base=dataclasses.replace(settings.base, seed=int(seed)))
+    return settings
 
 
 def load_settings(params: str | Path | None) -> Settings:
