@@ -45,8 +45,9 @@ categories:                 # the category registry (fgcore/categories.py; READM
     acronym_prefix: Bottle
     acronym_source: ../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5
 augment:
-  source: procedural      # procedural | shapenet | acronym (then set root)
+  source: procedural      # procedural | shapenet | acronym (then set root) | procedural+shapenet | procedural+acronym
   root: ""                # ShapeNetCore v2 or ACRONYM folder for real data
+  real_share: 0.5         # mixed sources (procedural+shapenet / procedural+acronym): real share of n_base
   n_base: {mug: 12, bowl: 10, bottle: 15}   # base shapes per category (x9 / x9 / x5 with augmentation; 2, 2, 3 of them test: 18, 18, 15 test objects)
   test_fraction: 0.2      # base shapes held out per category, with all their variants
   augment: true           # TransGrasp taper/stretch variants

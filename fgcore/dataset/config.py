@@ -6,7 +6,7 @@ import dataclasses
 
 from fgcore.config import check
 
-SOURCES = ("procedural", "shapenet", "acronym")
+SOURCES = ("procedural", "shapenet", "acronym", "procedural+shapenet", "procedural+acronym")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -14,9 +14,14 @@ class AugmentConfig:
     """Where base shapes come from, how many, augmentation and split."""
 
     source: str = "procedural"
-    """Base shapes: "procedural" (generated), "shapenet" (ShapeNetCore v2 folder) or "acronym"."""
+    """Base shapes: "procedural" (generated), "shapenet" (ShapeNetCore v2 folder), "acronym", or
+    a mix "procedural+shapenet" / "procedural+acronym" (``real_share`` of each category's
+    ``n_base`` real, the rest generated; the split is drawn per source)."""
     root: str = ""
     """Folder of the real data for "shapenet" / "acronym" (ignored for "procedural")."""
+    real_share: float = 0.5
+    """Mixed sources only: the share of each category's ``n_base`` taken from the real source
+    (rounded), the rest procedural; so a mix has as many base shapes as either source alone."""
     n_base: dict = dataclasses.field(default_factory=lambda: {"mug": 12, "bowl": 10, "bottle": 15})
     """Base shapes per category: generated for "procedural", the first n (sorted) for real data
     and ``mesh_folder`` categories (a category not named here: all of its meshes; a procedural
@@ -41,6 +46,7 @@ class AugmentConfig:
     def validate(self) -> None:
         check(self.source in SOURCES, "source", f"must be one of {', '.join(SOURCES)}, got {self.source!r}")
         check(self.source == "procedural" or bool(self.root), "root", f"must name the data folder for source {self.source!r}")
+        check(0.0 < self.real_share < 1.0, "real_share", f"must be in (0, 1), got {self.real_share!r}")
         check(0.0 <= self.test_fraction < 1.0, "test_fraction", "must be in [0, 1)")
         check(self.segments >= 12, "segments", "must be >= 12")
         check(self.remesh_resolution == 0 or 16 <= self.remesh_resolution <= 512, "remesh_resolution", "must be 0 or in [16, 512]")
@@ -51,11 +57,23 @@ class AugmentConfig:
             check(isinstance(v, str), f"up_axes.{k}", "must be an axis name like y or -z")
 
 
-def n_base_of(cfg: AugmentConfig, category: str, procedural: bool) -> int | None:
-    """``augment.n_base`` of ``category``; None (all meshes) for a real source not named there.
+def source_parts(cfg: AugmentConfig) -> tuple[str, ...]:
+    """The sources of ``augment.source``: ("procedural",), ("shapenet",), ("procedural", "shapenet"), ..."""
+    return tuple(cfg.source.split("+"))
 
-    A procedural category must be named (it has no "all")."""
+
+def n_base_of(cfg: AugmentConfig, category: str, procedural: bool) -> int | None:
+    """``augment.n_base`` of ``category`` from one source; None (all meshes) for a real source
+    not named there. In a mixed source the real part is ``round(real_share * n)`` and the
+    procedural part the rest.
+
+    A procedural category must be named (it has no "all"), and so must any category of a mix."""
+    mixed = len(source_parts(cfg)) > 1
     if category in cfg.n_base:
-        return int(cfg.n_base[category])
-    check(not procedural, f"augment.n_base.{category}", "missing: how many shapes to generate")
+        n = int(cfg.n_base[category])
+        if not mixed:
+            return n
+        real = int(round(cfg.real_share * n))
+        return n - real if procedural else real
+    check(not (procedural or mixed), f"augment.n_base.{category}", "missing: how many shapes to generate")
     return None

@@ -32,7 +32,7 @@ from fgcore.config import BaseConfig, rng
 from fgcore.dataset import augment as aug
 from fgcore.dataset import loaders, procedural
 from fgcore.dataset.canonical import canonicalize, detect_handle_axis
-from fgcore.dataset.config import AugmentConfig, n_base_of
+from fgcore.dataset.config import AugmentConfig, n_base_of, source_parts
 from fgcore.errors import ConfigError, FuncGraspError
 from fgcore.dataset.objects import OBJECTS_SCHEMA
 from fgcore.dataset.repair import repair
@@ -110,11 +110,11 @@ def base_shapes(base: BaseConfig, cfg: AugmentConfig, root: str | Path = ".") ->
     registry ``mesh_folder``, which come from their folder (after the others)."""
     folder = tuple(c for c in base.categories if base.category(c).mesh_folder)
     others = tuple(c for c in base.categories if c not in folder)
-    if others:
-        if cfg.source == "procedural":
-            yield from procedural_shapes(base, cfg, others)
+    for source in source_parts(cfg) if others else ():
+        if source == "procedural":
+            yield from procedural_shapes(base, cfg, tuple(c for c in others if n_base_of(cfg, c, True)))
         else:
-            yield from real_shapes(base, cfg, source_meshes(base, cfg, others, cfg.source))
+            yield from real_shapes(base, cfg, source_meshes(base, cfg, others, source))
     if folder:
         yield from real_shapes(base, cfg, source_meshes(base, cfg, folder, "folder", root))
 
@@ -138,6 +138,19 @@ def _where(base: BaseConfig, cfg: AugmentConfig, category: str) -> str:
     return f"folder {folder}" if folder else f"{cfg.source}" + (f" ({cfg.root})" if cfg.source != "procedural" else "")
 
 
+def split_by_source(base: BaseConfig, cfg: AugmentConfig, bases: list[BaseShape]) -> dict[str, str]:
+    """Train/test of one category's usable base shapes: one seeded split per source, so a mixed
+    dataset holds out ``test_fraction`` of each (a single source: the category's one split)."""
+    category = bases[0].category
+    sources = sorted({b.source for b in bases})
+    out: dict[str, str] = {}
+    for source in sources:
+        key = (category,) if len(sources) == 1 else (category, source)
+        names = [b.name for b in bases if b.source == source]
+        out.update(aug.split_base_shapes(names, cfg.test_fraction, rng(base, STAGE, "split", *key)))
+    return out
+
+
 def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> dict[str, Any]:
     """Build the whole dataset into ``out_dir`` (replaced atomically); returns the metrics.
 
@@ -157,7 +170,7 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
                 why = f"all {sum(rejected.values())} rejected ({', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))})" \
                     if rejected else "none found"
                 raise FuncGraspError(f"augment: no usable {category} mesh from source {_where(base, cfg, category)}: {why}")
-            splits.update(aug.split_base_shapes(names, cfg.test_fraction, rng(base, STAGE, "split", category)))
+            splits.update(split_by_source(base, cfg, [b for b in bases if b.category == category and b.mesh is not None]))
         rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes", base.registry)
         write_table({f.name: [r[f.name] for r in rows] for f in OBJECTS_SCHEMA}, OBJECTS_SCHEMA, tmp / "objects.parquet")
         metrics = _metrics(rows, bases)

@@ -114,6 +114,27 @@ def test_shapenet_source_scaled_to_real_size(tmp_path, generated):
         assert 0.15 <= r["extents"][2] <= 0.35 and r["source"] == "shapenet"
 
 
+def test_mixed_source_takes_real_share_of_n_base_and_splits_each_source(tmp_path, generated):
+    """procedural+shapenet: round(real_share * n_base) real shapes and the rest generated, the
+    procedural ones exactly those of a procedural run with that n_base, test_fraction of each."""
+    root = make_shapenet(tmp_path / "sn", generated)
+    base = BaseConfig(categories=("bottle",))
+    cfg = AugmentConfig(source="procedural+shapenet", root=str(root), real_share=0.5, n_base={"bottle": 4},
+                        augment=False, test_fraction=0.5)
+    m = run_augment(base, cfg, tmp_path / "mixed")
+    rows = read_objects(tmp_path / "mixed" / "objects.parquet").to_pylist()
+    assert m["objects"] == 4 and sorted(r["source"] for r in rows) == ["procedural"] * 2 + ["shapenet"] * 2
+    for source in ("procedural", "shapenet"):
+        assert sorted(r["split"] for r in rows if r["source"] == source) == ["test", "train"]
+    alone = AugmentConfig(n_base={"bottle": 2}, augment=False, test_fraction=0.5)
+    run_augment(base, alone, tmp_path / "proc")
+    proc = {r["object_id"]: r for r in read_objects(tmp_path / "proc" / "objects.parquet").to_pylist()}
+    for r in rows:
+        if r["source"] == "procedural":
+            assert r["extents"] == proc[r["object_id"]]["extents"]
+            assert (tmp_path / r["mesh_path"]).read_bytes() == (tmp_path / proc[r["object_id"]]["mesh_path"]).read_bytes()
+
+
 def test_rejected_mesh_recorded_and_stage_goes_on(tmp_path, generated):
     root = make_shapenet(tmp_path / "sn", generated)
     d = root / "02876657" / "model2" / "models"
@@ -144,6 +165,7 @@ def test_bad_file_stops_with_no_partial_output(tmp_path, generated):
     [("augment: {n_bse: 3}", r"augment.n_bse: unknown key"),
      ("augment: {source: lidar}", r"augment.source: must be one of"),
      ("augment: {source: acronym}", r"augment.root"),
+     ("augment: {source: procedural+shapenet, root: x, real_share: 1.0}", r"augment.real_share: must be in \(0, 1\)"),
      ("augment: {test_fraction: 1.5}", r"augment.test_fraction"),
      ("augment: {n_base: {mug: 0}}", r"augment.n_base.mug"),
      ("categories: {bowl: {size: [0.3, 0.1]}}", r"categories.bowl.size: must be \[min, max\]"),
