@@ -212,7 +212,7 @@ def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentC
 def _sheet(base: BaseConfig, cfg: AugmentConfig, bases: list[BaseShape], rows: list[dict[str, Any]],
            meshes: dict[str, trimesh.Trimesh], path: Path) -> None:
     """Contact sheet: the first base shapes of each category, then the variants of the first one."""
-    from fgcore.dataset.sheet import contact_sheet
+    from fgcore.dataset.sheet import contact_sheet, short_caption
 
     sheet_rows = []
     for c in base.categories:
@@ -223,7 +223,7 @@ def _sheet(base: BaseConfig, cfg: AugmentConfig, bases: list[BaseShape], rows: l
     first = next((b for b in bases if b.mesh is not None), None)
     if cfg.augment and first is not None:
         variants = [(r["augmentation"], meshes[r["object_id"]]) for r in rows if r["base_shape"] == first.name]
-        sheet_rows.append((f"{first.name} variants", variants))
+        sheet_rows.append((f"{short_caption(first.name)} variants", variants))
     if sheet_rows:
         contact_sheet(sheet_rows, path)
 

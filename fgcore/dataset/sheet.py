@@ -71,6 +71,11 @@ def shade(mesh: trimesh.Trimesh, size: int = 192, half_extent: float = 0.2) -> n
     return img
 
 
+def short_caption(text: str, limit: int = 20) -> str:
+    """``text`` cut to ``limit`` characters with an ellipsis (real meshes are named by 32-digit ids)."""
+    return text if len(text) <= limit else text[: limit - 1] + "\u2026"
+
+
 def contact_sheet(
     rows: Sequence[tuple[str, Sequence[tuple[str, trimesh.Trimesh]]]],
     path: str | Path,
@@ -100,7 +105,7 @@ def contact_sheet(
             ax.imshow(shade(mesh, tile, half), interpolation="bilinear")
             bar = 0.1 / (2 * half) * tile
             ax.plot([4, 4 + bar], [tile - 6, tile - 6], color="k", lw=1.5)
-            ax.set_title(caption, fontsize=6)
+            ax.set_title(short_caption(caption), fontsize=6)
         axes[r][0].text(-0.05, 0.5, label, transform=axes[r][0].transAxes, rotation=90, va="center", ha="right", fontsize=9)
     fig.suptitle("generated objects (bar = 10 cm)", fontsize=9)
     fig.tight_layout()

@@ -215,3 +215,11 @@ def test_a_dataset_without_usable_meshes_is_an_error(tmp_path):
     with pytest.raises(FuncGraspError, match=r"augment: no usable mug mesh from source shapenet .*none found"):
         run_augment(BaseConfig(categories=("mug",)), cfg, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def test_sheet_captions_of_real_meshes_are_cut():
+    from fgcore.dataset.sheet import short_caption
+
+    assert short_caption("mug_000") == "mug_000" and short_caption("mug_000 variants") == "mug_000 variants"
+    cut = short_caption("bottle_shapenet_1071fa4cddb2da2fc8724d5673a063a6")
+    assert len(cut) == 20 and cut.startswith("bottle_shapenet_107") and cut.endswith("\u2026")
