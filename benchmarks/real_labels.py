@@ -1,7 +1,7 @@
 """Real shapes: ``predict`` on real ACRONYM objects, scored against their FleX labels and in the simulator.
 
 ``python -m benchmarks.real_labels [--bundle artifacts] [--params params.yaml] [--roots DIR ...]
-[--views 1] [--seed 0] [--limit N] [--split all|tune|val] [--no-sim] [--max-scored 40] [--out benchmarks/results/real_labels.json]``
+[--views 1] [--seed 0] [--limit N] [--split all|tune|val] [--no-sim] [--no-baseline-sim] [--max-scored 40] [--out benchmarks/results/real_labels.json]``
 
 Each ACRONYM object (default: ``../shared/data/acronym_more``, 45 objects, none of them a training
 shape: the default networks are trained on procedural shapes only) is canonicalised: up axis
@@ -125,9 +125,11 @@ def antipodal_baseline(view, rng) -> tuple[np.ndarray, np.ndarray]:
 
 
 def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, radius: float, views: int,
-                 up: str = "detect", sim_config=None, runner=None, max_scored: int = 40, seed: int = 0) -> list[dict]:
+                 up: str = "detect", sim_config=None, runner=None, max_scored: int = 40, seed: int = 0,
+                 sim_baseline: bool = True) -> list[dict]:
     """Observe one real object ``views`` times, predict, score each view against the labels and,
-    with ``sim_config``, in the simulator on the true mesh; the antipodal baseline likewise."""
+    with ``sim_config``, in the simulator on the true mesh; the antipodal baseline likewise (its
+    simulation only with ``sim_baseline``: it does not depend on the bundle)."""
     from fgcore.config import rng as make_rng
     from fgcore.predict import ObservedView, predict
     from fgcore.render.render import render_object_views
@@ -157,6 +159,7 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
         if sim_config is not None:
             row.update(sim_scores(mesh_src, T_canon_src, T_true, w, view.T_world_obj, sim_config, runner,
                                   make_rng(settings.base, "real_labels", view.view_id, "sim", seed), max_scored))
+        if sim_config is not None and sim_baseline:
             row["antipodal"].update(sim_scores(mesh_src, T_canon_src, Ta, wa, view.T_world_obj, sim_config, runner,
                                                make_rng(settings.base, "real_labels", view.view_id, "sim_antipodal", seed), max_scored))
         rows.append(row)
@@ -247,6 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--split", choices=("all", "tune", "val"), default="all",
                     help="only the objects of this half of the simulator's fixed split (params/sim_split.yaml): tune settings on tune, report on val")
     ap.add_argument("--no-sim", action="store_true", help="skip the simulated success on the true meshes")
+    ap.add_argument("--no-baseline-sim", action="store_true",
+                    help="skip simulating the antipodal baseline (it does not depend on the bundle: compare bundles without it)")
     ap.add_argument("--max-scored", type=int, default=40, help="grasps simulated per view and method (as evaluate.max_scored)")
     ap.add_argument("--out", default=str(OUT))
     ap.add_argument("--md", default="", help="also write the summary as a markdown table here")
@@ -277,8 +282,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         per_cat[cat] = per_cat.get(cat, 0) + 1
         rng = make_rng(settings.base, "real_labels", h5.name, a.seed)
-        rows += score_object(h5, cat, bundle, settings, render_cfg, rng, a.radius, a.views, a.up, sim_config, runner, a.max_scored, a.seed)
-    result = {"benchmark": "real_labels", "radius_m": a.radius, "sim": sim_config is not None, "max_scored": a.max_scored, "split": a.split,
+        rows += score_object(h5, cat, bundle, settings, render_cfg, rng, a.radius, a.views, a.up, sim_config, runner, a.max_scored, a.seed,
+                             not a.no_baseline_sim)
+    result = {"benchmark": "real_labels", "bundle": a.bundle, "params": a.params, "radius_m": a.radius, "sim": sim_config is not None,
+              "baseline_sim": sim_config is not None and not a.no_baseline_sim, "max_scored": a.max_scored, "split": a.split,
                "views_per_object": a.views, "seed": a.seed, "up": a.up,
               "roots": [str(Path(r).resolve().relative_to(ROOT.parent)) if Path(r).resolve().is_relative_to(ROOT.parent) else r
                         for r in a.roots],
