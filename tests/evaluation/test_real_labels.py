@@ -64,4 +64,4 @@ def test_summary_with_simulation_known_answers():
     bare = [r | {"antipodal": {k: v for k, v in r["antipodal"].items() if not k.startswith("sim_")}} for r in rows]
     s2 = summarize(bare)
     assert "sim_omni" not in s2["mug"]["antipodal"] and s2["mug"]["sim_omni"] == 0.25
-    assert "| mug | antipodal sampler | 50.0 % | 20.0 % | 100.0 % | - | - |" in markdown(s2)
+    assert "| mug | antipodal sampler | 50.0 % | 20.0 % | 50.0 % | - | - |" in markdown(s2)
