@@ -17,8 +17,23 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.config import check
 from fgcore.errors import FuncGraspError
-from fgcore.transforms import make_transform
+from fgcore.transforms import invert, make_transform
+
+
+def _image():
+    """``PIL.Image``, imported on first use."""
+    from PIL import Image  # deferred: heavy optional dependency
+
+    return Image
+
+
+def _o3d():
+    """``open3d``, imported on first use."""
+    import open3d as o3d  # deferred: heavy optional dependency
+
+    return o3d
 
 
 @dataclass(frozen=True)
@@ -91,10 +106,8 @@ def load_depth(path: str | Path, png_scale: float = 0.001) -> np.ndarray:
             raise FuncGraspError(f"{path}: expected a 2-D float array in metres, got {depth.dtype} {depth.shape}")
         depth = depth.astype(np.float32)
     elif suffix == ".png":
-        from PIL import Image
-
         try:
-            with Image.open(path) as im:
+            with _image().open(path) as im:
                 arr = np.array(im)
         except Exception:
             raise FuncGraspError(f"{path}: not a readable PNG") from None
@@ -160,11 +173,9 @@ def load_cgn_npz(path: str | Path, segment_id: int | None = None) -> tuple[np.nd
 
 def load_mask(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
     """Read a mask PNG (non-zero = object) -> (H, W) bool; its size must equal ``shape``."""
-    from PIL import Image
-
     path = Path(path)
     try:
-        with Image.open(path) as im:
+        with _image().open(path) as im:
             arr = np.array(im)
     except FileNotFoundError:
         raise FuncGraspError(f"{path}: mask file not found") from None
@@ -278,8 +289,6 @@ class SegmentConfig:
     """Voxel size (m) for the plane fit and clustering."""
 
     def validate(self) -> None:
-        from fgcore.config import check
-
         for key in ("plane_distance", "cluster_eps", "voxel"):
             check(getattr(self, key) > 0, key, "must be > 0 (m)")
         check(0 <= self.min_height < self.max_height, "min_height", "must be >= 0 and below max_height")
@@ -292,8 +301,7 @@ def fit_table_plane(points: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tu
 
     Points x on the plane satisfy n . x + d = 0; n . x + d > 0 is the camera's side (above).
     """
-    import open3d as o3d
-
+    o3d = _o3d()
     o3d.utility.random.seed(int(seed))
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     pcd = pcd.voxel_down_sample(cfg.voxel)
@@ -310,8 +318,7 @@ def fit_table_plane(points: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tu
 
 def segment_object(depth: np.ndarray, K: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tuple[np.ndarray, np.ndarray, float]:
     """Find the object on the table -> ((H, W) bool mask, plane normal (3,), plane offset d)."""
-    import open3d as o3d
-
+    o3d = _o3d()
     pts, pix = back_project(depth, K)
     n, d = fit_table_plane(pts, cfg, seed)
     height = pts @ n + d
@@ -353,6 +360,4 @@ def table_frame(normal: np.ndarray, d: float, object_points: np.ndarray) -> np.n
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     T_cam_world = make_transform(np.stack([x, y, z], axis=1), origin)
-    from fgcore.transforms import invert
-
     return invert(T_cam_world)

@@ -2,14 +2,20 @@
 
 Thin: parse options, load settings, call ``fgcore.predict.GraspPredictor`` (the Python API),
 write, print the summary.
-Heavy imports happen inside ``main`` so ``funcgrasp --help`` stays fast.
+``fgcore.predict`` is imported inside ``main`` so ``funcgrasp --help`` stays fast.
 """
 
 from __future__ import annotations
 
+import logging
+import math
+import time
+from pathlib import Path
 from typing import Optional
 
 import typer
+
+from fgcore.errors import FuncGraspError
 
 
 def main(
@@ -38,15 +44,10 @@ def main(
                                                    "ros2 (grasps_ros2.mcap: PoseArray, MarkerArray, scores)"),
 ) -> None:
     """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen object of a known category."""
-    import logging
-    import math
-    import time
-    from pathlib import Path
-
-    from fgcore.errors import FuncGraspError
+    # deferred: heavy dependency (fgcore.predict loads numpy, yaml and the predict modules): keeps `funcgrasp --help` fast
     from fgcore.predict import Bundle, GraspPredictor, Observation, check_out_dir, format_summary, write_outputs
-    from fgcore.predict.settings import settings_for
     from fgcore.predict.outputs import EXPORTS
+    from fgcore.predict.settings import settings_for
 
     check_out_dir(out)
     formats = tuple(f.strip() for f in format.split(",") if f.strip())

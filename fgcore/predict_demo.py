@@ -10,6 +10,7 @@ stage never uses (it seeds by a SHA-256 of the stage and index), so no training 
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from dataclasses import dataclass
@@ -17,10 +18,19 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.transforms import look_at, make_transform, rotation_about_z
+
 WIDTH, HEIGHT = 320, 240
 """Demo image size (px)."""
 K_DEMO = np.array([[260.0, 0.0, 160.0], [0.0, 260.0, 120.0], [0.0, 0.0, 1.0]])
 """Demo pinhole intrinsics (px)."""
+
+
+def _procedural():
+    """``fgcore.dataset.procedural``, imported on first use (it imports trimesh and scipy)."""
+    from fgcore.dataset import procedural  # deferred: heavy optional dependency (trimesh, scipy)
+
+    return procedural
 
 
 @dataclass
@@ -39,7 +49,7 @@ class DemoScene:
 def raycast(meshes, T_world_cam: np.ndarray, K: np.ndarray = K_DEMO, width: int = WIDTH, height: int = HEIGHT):
     """Depth (H, W) float32 m (0 = miss) and (H, W) int64 index of the hit mesh (-1 = miss)
     of world-frame trimeshes seen by an OpenCV camera at ``T_world_cam`` (open3d ray casting)."""
-    import open3d as o3d
+    import open3d as o3d  # deferred: heavy optional dependency
 
     scene = o3d.t.geometry.RaycastingScene()
     for m in meshes:
@@ -57,12 +67,9 @@ def raycast(meshes, T_world_cam: np.ndarray, K: np.ndarray = K_DEMO, width: int 
 
 def demo_scene(category: str = "mug", seed: int = 987654, yaw: float = 0.7) -> DemoScene:
     """The object (canonical, upright, yawed by ``yaw`` rad) on a 1.2 x 1.0 m table seen from above-front."""
-    import trimesh
+    import trimesh  # deferred: heavy optional dependency
 
-    from fgcore.dataset.procedural import generate
-    from fgcore.transforms import look_at, make_transform, rotation_about_z
-
-    mesh = generate(category, np.random.default_rng(seed)).mesh
+    mesh = _procedural().generate(category, np.random.default_rng(seed)).mesh
     T_world_obj = make_transform(rotation_about_z(yaw), [0.02, -0.01, -mesh.bounds[0, 2]])
     placed = mesh.copy()
     placed.apply_transform(T_world_obj)
@@ -77,6 +84,7 @@ def demo_scene(category: str = "mug", seed: int = 987654, yaw: float = 0.7) -> D
 
 def write_demo(folder: str | Path, scene: DemoScene) -> dict[str, Path]:
     """Write the demo observation files (module docstring) into ``folder`` -> {name: path}."""
+    # deferred: heavy optional dependency (PIL; pyarrow and mcap under fgcore.views)
     from PIL import Image
 
     from fgcore.views import View, write_views
@@ -101,13 +109,9 @@ def write_demo(folder: str | Path, scene: DemoScene) -> dict[str, Path]:
 
 def main(argv: list[str] | None = None) -> None:
     """CLI: ``python -m fgcore.predict_demo <folder> [--category mug] [--seed N]``."""
-    import argparse
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder")
-    from fgcore.dataset.procedural import GENERATORS
-
-    ap.add_argument("--category", default="mug", choices=tuple(GENERATORS))
+    ap.add_argument("--category", default="mug", choices=tuple(_procedural().GENERATORS))
     ap.add_argument("--seed", type=int, default=987654)
     a = ap.parse_args(argv)
     paths = write_demo(a.folder, demo_scene(a.category, a.seed))

@@ -23,11 +23,21 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore import gripper
+from fgcore.config import rng as make_rng
 from fgcore.errors import FuncGraspError
 from fgcore.predict.bundle import Bundle, load_models
 from fgcore.predict.core import PredictResult, predict
 from fgcore.predict.frame import Observation, ObservedView, observe_arrays
+from fgcore.predict.ros2 import write_ros2_grasps
 from fgcore.predict.settings import Settings, settings_for
+
+
+def _artifacts():
+    """``fgcore.artifacts``, imported on first use (it imports pyarrow)."""
+    from fgcore import artifacts  # deferred: heavy optional dependency (pyarrow)
+
+    return artifacts
 
 
 @dataclass
@@ -54,8 +64,6 @@ class Grasps:
 
     @classmethod
     def from_result(cls, result: PredictResult) -> Grasps:
-        from fgcore import gripper
-
         T_obj, T_cam, w = result.poses()
         t = result.grasps
         score = t.column("confidence").to_numpy(zero_copy_only=False).astype(np.float64) if t.num_rows else np.zeros(0)
@@ -65,7 +73,7 @@ class Grasps:
 
     def to_parquet(self, path: str | Path) -> Path:
         """``grasps/v1`` Parquet (the CLI's grasps.parquet), atomically."""
-        from fgcore.grasps import write_grasps
+        from fgcore.grasps import write_grasps  # deferred: heavy optional dependency (pyarrow)
 
         write_grasps(self.result.grasps, path)
         return Path(path)
@@ -76,15 +84,12 @@ class Grasps:
         ``grasps/width``, ``grasps/T_cam_gripper``, ``object/file``, ``object/scale`` 1 (metres),
         ``gripper/type`` and ``gripper/configuration`` (the active gripper, its half stroke).
         No FleX quality is claimed. Atomic."""
-        import h5py
-
-        from fgcore import gripper
-        from fgcore.artifacts import atomic_path
+        import h5py  # deferred: heavy optional dependency
 
         path = Path(path)
-        with atomic_path(path.parent / mesh_file) as tmp:
+        with _artifacts().atomic_path(path.parent / mesh_file) as tmp:
             self.result.mesh.export(tmp, file_type=Path(mesh_file).suffix[1:] or "ply")
-        with atomic_path(path) as tmp:
+        with _artifacts().atomic_path(path) as tmp:
             with h5py.File(tmp, "w", track_order=True) as h5:
                 h5.create_dataset("grasps/transforms", data=self.T_obj_gripper)
                 h5.create_dataset("grasps/qualities/funcgrasp/confidence", data=self.score)
@@ -101,10 +106,8 @@ class Grasps:
         """Contact-GraspNet's result layout as plain arrays (no pickled dicts: it loads with
         ``allow_pickle=False``): ``pred_grasps_cam`` (N, 4, 4), ``scores`` (N,), ``contact_pts``
         (N, 3) camera frame, ``gripper_openings`` (N,). Atomic."""
-        from fgcore.artifacts import atomic_path
-
         path = Path(path)
-        with atomic_path(path) as tmp:
+        with _artifacts().atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, pred_grasps_cam=self.T_cam_gripper, scores=self.score, contact_pts=self.contact_cam,
                          gripper_openings=self.width)
@@ -115,8 +118,6 @@ class Grasps:
         """ROS 2 messages in an MCAP (``fgcore.predict.ros2``): ``/grasps`` PoseArray,
         ``/grasp_markers`` MarkerArray (wire grippers), ``/grasp_scores`` Float64MultiArray, in
         the camera frame (``frame="camera"``, OpenCV axes) or the world frame (``"world"``). Atomic."""
-        from fgcore.predict.ros2 import write_ros2_grasps
-
         if frame not in ("camera", "world"):
             raise FuncGraspError(f"frame: expected 'camera' or 'world', got {frame!r}")
         T = self.T_cam_gripper if frame == "camera" else self.T_world_gripper
@@ -162,8 +163,6 @@ class GraspPredictor:
 
     def predict_observation(self, obs: Observation | ObservedView, *, progress: bool = False) -> Grasps:
         """Grasps for an ``Observation`` (files or an MCAP recording) or a loaded ``ObservedView``."""
-        from fgcore.config import rng as make_rng
-
         rng = make_rng(self.settings.base, "predict", self.category)  # per frame: the same frame gives the same grasps
         result = predict(obs, self.category, self.bundle, self.settings, rng, runner=self.runner, progress=progress)
         return Grasps.from_result(result)

@@ -8,9 +8,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-
+from fgcore.config import rng as make_rng
 from fgcore.errors import FuncGraspError
-
 from fgcore.predict.settings import Settings
 
 
@@ -67,9 +66,9 @@ def _stamp(paths: dict[str, Path]) -> tuple:
 def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Models, bool]:
     """The category's networks and its prepared source (``prepare_source``), cached per process
     by file identity and settings -> (models, cache_hit)."""
+    # deferred: heavy optional dependency (torch; the fgcore modules below import it too)
     import torch
 
-    from fgcore.config import rng as make_rng
     from fgcore.geometry.train import load_completion_model, load_pose_model
     from fgcore.primitives.segnet import load_segnet
     from fgcore.transfer.run import TransferInputs, _load_source

@@ -11,12 +11,48 @@ from typing import Any
 import numpy as np
 
 from fgcore.errors import FuncGraspError
-
 from fgcore.predict.bundle import Bundle, Models, load_models
 from fgcore.predict.frame import Observation, ObservedView, observe
 from fgcore.predict.settings import Settings
+from fgcore.sim import make_runner
+from fgcore.transforms import table_plane
 
 log = logging.getLogger(__name__)
+
+
+# Heavy optional dependencies are imported on first use, each in one place, so that
+# ``import fgcore.predict`` stays light: the helpers below for those several functions use (torch,
+# trimesh, and the fgcore modules that import torch or pyarrow), a local import for the others.
+
+
+def _torch():
+    import torch  # deferred: heavy optional dependency
+
+    return torch
+
+
+def _trimesh():
+    import trimesh  # deferred: heavy optional dependency
+
+    return trimesh
+
+
+def _pipeline():
+    from fgcore.transfer import pipeline  # deferred: heavy optional dependency (torch)
+
+    return pipeline
+
+
+def _artifacts():
+    from fgcore import artifacts  # deferred: heavy optional dependency (pyarrow)
+
+    return artifacts
+
+
+def _grasps():
+    from fgcore import grasps  # deferred: heavy optional dependency (pyarrow)
+
+    return grasps
 
 
 @dataclass
@@ -51,25 +87,21 @@ class PredictResult:
 
     def poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T_obj_gripper (N,4,4), T_cam_gripper (N,4,4), width (N,)) in rank order."""
-        from fgcore.artifacts import arrow_to_poses
-        from fgcore.grasps import poses_and_widths
-
-        T, w = poses_and_widths(self.grasps)
-        return T, arrow_to_poses(self.grasps.column("T_cam_gripper")), w
+        T, w = _grasps().poses_and_widths(self.grasps)
+        return T, _artifacts().arrow_to_poses(self.grasps.column("T_cam_gripper")), w
 
 
 def decimate(mesh, max_faces: int):
     """Quadric decimation (open3d) of a trimesh to at most ``max_faces`` faces; the input when
     decimation fails to give a usable mesh. Same frame, metres."""
-    import open3d as o3d
-    import trimesh
+    import open3d as o3d  # deferred: heavy optional dependency
 
     m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, np.float64)),
                                   o3d.utility.Vector3iVector(np.asarray(mesh.faces, np.int32)))
     d = m.simplify_quadric_decimation(target_number_of_triangles=int(max_faces))
     d.remove_degenerate_triangles()
     d.remove_unreferenced_vertices()
-    out = trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
+    out = _trimesh().Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
     if len(out.faces) < 4 or out.area <= 0:
         return mesh
     return out
@@ -78,15 +110,12 @@ def decimate(mesh, max_faces: int):
 def below_table(T_world_gripper: np.ndarray, width: np.ndarray, clearance: float, infer_cfg) -> np.ndarray:
     """(N,) bool: the gripper box model (pre-grasp opening) of (N, 4, 4) world poses dips below
     the table plane z = ``clearance`` of the world frame."""
-    import dataclasses as dc
-
-    import torch
-
-    from fgcore.nsgf.infer import gripper_collisions
+    from fgcore.nsgf.infer import gripper_collisions  # deferred: heavy optional dependency (torch)
 
     if len(T_world_gripper) == 0:
         return np.zeros(0, bool)
-    cfg = dc.replace(infer_cfg, table_clearance=float(clearance))
+    cfg = dataclasses.replace(infer_cfg, table_clearance=float(clearance))
+    torch = _torch()
     never = lambda q: torch.zeros(len(q))  # noqa: E731 - only the table is tested here
     _, hit_tab = gripper_collisions(T_world_gripper, width, never, 0.0, cfg, bounds=np.zeros((2, 3)))
     return hit_tab
@@ -94,32 +123,24 @@ def below_table(T_world_gripper: np.ndarray, width: np.ndarray, clearance: float
 
 def _rerank(table, keep: np.ndarray, T_cam: np.ndarray):
     """Keep rows ``keep`` of a ranked grasps table (order kept), renumber ids and ranks, fill T_cam_gripper."""
-    import pyarrow as pa
-
-    from fgcore.artifacts import poses_to_arrow
-    from fgcore.grasps import keep_ranked
+    import pyarrow as pa  # deferred: heavy optional dependency
 
     idx = np.flatnonzero(keep)
-    t = keep_ranked(table, keep)
-    col = poses_to_arrow(T_cam[idx]) if len(idx) else pa.nulls(0, t.schema.field("T_cam_gripper").type)
+    t = _grasps().keep_ranked(table, keep)
+    col = _artifacts().poses_to_arrow(T_cam[idx]) if len(idx) else pa.nulls(0, t.schema.field("T_cam_gripper").type)
     return t.set_column(t.schema.get_field_index("T_cam_gripper"), t.schema.field("T_cam_gripper"), col)
 
 
 def _empty_transfer(reason: str):
     """A TargetResult with no grasps and the reason (transfer could not fine-tune on this frame)."""
-    from fgcore.grasps import make_grasps_table
-    from fgcore.transfer.pipeline import TargetResult
-
     stats = {"transfer_error": reason, **{k: 0.0 for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer", "s_verify")}}
-    return TargetResult(make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
+    return _pipeline().TargetResult(_grasps().make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
 
 
 def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
     """(ShapeField, completed mesh in the estimated metric canonical frame, faces before
     decimation) of ``view``; adds ``pose_and_completion`` and ``mesh`` seconds to ``timings``."""
-    import trimesh
-
-    from fgcore.geometry.field import ShapeField
+    from fgcore.geometry.field import ShapeField  # deferred: heavy optional dependency (torch)
 
     t = time.perf_counter()
     sf = ShapeField.from_view(view, models.pose, models.completion, n_points=models.pose_n_points,
@@ -130,7 +151,7 @@ def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
     mesh = sf.mesh(g.mise_base_resolution, g.mise_steps, g.threshold)
     if len(mesh.faces) == 0:
         raise FuncGraspError(f"view {view.view_id}: the completed shape is empty (no occupancy >= {g.threshold}); is the category right?")
-    assert isinstance(mesh, trimesh.Trimesh)
+    assert isinstance(mesh, _trimesh().Trimesh)
     n_faces_full = len(mesh.faces)
     if settings.predict.mesh_faces and len(mesh.faces) > settings.predict.mesh_faces:
         mesh = decimate(mesh, settings.predict.mesh_faces)
@@ -141,15 +162,12 @@ def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
 def _table_check(grasps, sf, view, settings: Settings, tcfg):
     """Drop grasps below the observed table -> (re-ranked table, T_world_gripper (N, 4, 4) of all
     transferred grasps, keep (N,) bool)."""
-    from fgcore.grasps import poses_and_widths
-    from fgcore.transfer import pipeline
-
-    T_obj, w = poses_and_widths(grasps)
+    T_obj, w = _grasps().poses_and_widths(grasps)
     T_cam = sf.T_cam_obj @ T_obj if len(T_obj) else np.zeros((0, 4, 4))
     T_world = view.T_world_cam @ T_cam if len(T_obj) else np.zeros((0, 4, 4))
     keep = np.ones(len(T_obj), bool)
     if settings.predict.check_table:
-        keep &= ~below_table(T_world, w, settings.predict.table_clearance, pipeline.infer_config(tcfg))
+        keep &= ~below_table(T_world, w, settings.predict.table_clearance, _pipeline().infer_config(tcfg))
     return _rerank(grasps, keep, T_cam), T_world, keep
 
 
@@ -170,12 +188,7 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     -------
     PredictResult with per-step timings (s) in ``timings``.
     """
-    import torch
-
-    from fgcore.sim import make_runner
-    from fgcore.transfer.pipeline import primitive_centres_of, transfer_target
-    from fgcore.transforms import table_plane
-
+    torch, pipeline = _torch(), _pipeline()
     settings.base.category(category)  # an unknown name is a one-line error naming the registry
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
@@ -197,14 +210,14 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
 
     tcfg = dataclasses.replace(settings.transfer, baselines=False)
     t = time.perf_counter()
-    centres = primitive_centres_of(models.segmentation, mesh, tcfg.primitive_points, rng)
+    centres = pipeline.primitive_centres_of(models.segmentation, mesh, tcfg.primitive_points, rng)
     t_primitives = time.perf_counter() - t
     runner = runner or make_runner(settings.base.threads)
     t_transfer = time.perf_counter()
     try:
-        res = transfer_target(models.source, mesh, sf, models.segmentation, tcfg, settings.sim, runner, rng,
-                              object_id=view.object_id or "observation", progress=progress, centres_tgt=centres,
-                              table=table_plane(view.T_world_cam @ sf.T_cam_obj))
+        res = pipeline.transfer_target(models.source, mesh, sf, models.segmentation, tcfg, settings.sim, runner, rng,
+                                       object_id=view.object_id or "observation", progress=progress, centres_tgt=centres,
+                                       table=table_plane(view.T_world_cam @ sf.T_cam_obj))
     except FuncGraspError as exc:
         if "transferred grasps" not in str(exc):
             raise

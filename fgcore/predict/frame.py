@@ -10,9 +10,17 @@ from typing import Any
 
 import numpy as np
 
+from fgcore import observation as ob
 from fgcore.errors import FuncGraspError
-
 from fgcore.predict.settings import PredictConfig
+from fgcore.transforms import is_rigid
+
+
+def _views():
+    """``fgcore.views``, imported on first use (it imports pyarrow and mcap)."""
+    from fgcore import views  # deferred: heavy optional dependency (pyarrow, mcap)
+
+    return views
 
 
 @dataclass(frozen=True)
@@ -66,8 +74,6 @@ class ObservedView:
 
 def load_T_world_cam(path: str | Path) -> np.ndarray:
     """Read a rigid (4, 4) ``T_world_cam`` from JSON (nested list / 16 numbers / {"T_world_cam": ...}) or .npy."""
-    from fgcore.transforms import is_rigid
-
     path = Path(path)
     if not path.is_file():
         raise FuncGraspError(f"{path}: T_world_cam file not found")
@@ -96,10 +102,8 @@ def load_T_world_cam(path: str | Path) -> np.ndarray:
 
 def _pick_view(obs: Observation):
     """The chosen View of the recording (by index or log time) with a one-line error otherwise."""
-    from fgcore.views import read_views
-
-    it = read_views(obs.mcap, obs.topic_prefix, world_frame=obs.frame, depth_topic=obs.depth_topic,
-                    mask_topic=obs.mask_topic, calibration_topic=obs.calibration_topic)
+    it = _views().read_views(obs.mcap, obs.topic_prefix, world_frame=obs.frame, depth_topic=obs.depth_topic,
+                             mask_topic=obs.mask_topic, calibration_topic=obs.calibration_topic)
     n = 0
     for k, v in enumerate(it):
         n = k + 1
@@ -129,8 +133,6 @@ def observe(obs: Observation, cfg: PredictConfig, seed: int = 0) -> ObservedView
     of another size, an empty or too small mask, no object on the table, a non-rigid
     ``T_world_cam``, a view index / log time not in the recording.
     """
-    from fgcore import observation as ob
-
     given = [name for name, v in (("--depth", obs.depth), ("--mcap", obs.mcap), ("--npz", obs.npz)) if v is not None]
     if len(given) > 1:
         raise FuncGraspError(f"observation: give one of --depth (with --intrinsics), --mcap or --npz, not both {' and '.join(given)}")
@@ -194,10 +196,6 @@ def observe_arrays(depth: np.ndarray, K: np.ndarray, cfg: PredictConfig, *, mask
     (plumb_bob k1, k2, p1, p2[, k3]: depth and mask are undistorted first, ``observation.undistort``).
     One-line ``FuncGraspError`` naming ``where`` (the depth's source; ``mask_where`` the mask's)
     for impossible input."""
-    from fgcore import observation as ob
-    from fgcore.transforms import is_rigid
-    from fgcore.views import View
-
     depth, K = _as_depth(depth, where), _as_K(K, where)
     if not (depth > 0).any():
         raise FuncGraspError(f"{where}: depth has no valid pixel (all zero or NaN)")
@@ -226,6 +224,6 @@ def observe_arrays(depth: np.ndarray, K: np.ndarray, cfg: PredictConfig, *, mask
             plane = ob.fit_table_plane(pts, cfg.segment, seed)
         obj_pts, _ = ob.back_project(depth, K, np.asarray(mask, bool))
         T_world_cam, world_source = ob.table_frame(plane[0], plane[1], obj_pts), "table_plane"
-    view = View(view_id=view_id, depth=depth, K=K, T_world_cam=T_world_cam, mask=mask, object_id=object_id,
-                log_time_ns=int(log_time_ns), frame_id=frame_id or "camera")
+    view = _views().View(view_id=view_id, depth=depth, K=K, T_world_cam=T_world_cam, mask=mask, object_id=object_id,
+                         log_time_ns=int(log_time_ns), frame_id=frame_id or "camera")
     return ObservedView(view, mask_source, world_source, plane)

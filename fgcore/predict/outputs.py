@@ -8,10 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore import transforms as tf
 from fgcore.errors import FuncGraspError
-
+from fgcore.predict.api import Grasps
 from fgcore.predict.core import PredictResult
 from fgcore.predict.settings import PredictConfig
+from fgcore.transforms import matrix_to_quat
+from fgcore.viz.wire import gripper_segments
 
 
 def _spread(n: int, k: int) -> np.ndarray:
@@ -21,8 +24,6 @@ def _spread(n: int, k: int) -> np.ndarray:
 
 def summary(result: PredictResult) -> dict:
     """A JSON-able summary: counts, sources, estimated pose, the best grasp, timings."""
-    from fgcore.views import matrix_to_quat
-
     T_obj, T_cam, w = result.poses()
     out = {
         "category": result.category,
@@ -70,14 +71,13 @@ def format_summary(s: dict) -> str:
 def save_best_png(path: str | Path, result: PredictResult, n_best: int = 10) -> Path:
     """PNG: the completed mesh with the best ``n_best`` grasps (green, the best thicker) over the
     whole input cloud (object blue, rest grey), world frame (table z = 0, z up), two views."""
+    # deferred: heavy optional dependency (matplotlib, also under fgcore.viz.plots; the backend is set before pyplot loads)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from fgcore import transforms as tf
     from fgcore.viz.plots import draw_grippers, draw_mesh, draw_points, save_figure, set_equal
-    from fgcore.viz.wire import gripper_segments
 
     view = result.observed.view
     Twc = view.T_world_cam
@@ -121,7 +121,7 @@ def write_scene(path: str | Path, result: PredictResult, cfg: PredictConfig) -> 
     """scene.mcap: /tf world->camera->object, /input (object cloud, camera), /scene_cloud (all depth
     points), /scene (completed mesh), /primitives (centres as spheres), /grasps (spread over the
     ranking) and /best (the 10 best, one entity each, with rank/width/confidence), log time 0."""
-    from fgcore.viz.scene import SceneWriter
+    from fgcore.viz.scene import SceneWriter  # deferred: heavy optional dependency (pyarrow, mcap)
 
     view = result.observed.view
     T_obj, _, w = result.poses()
@@ -179,6 +179,7 @@ def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig
     inputs), timings.json and the ``formats`` exports (``EXPORTS``: ``acronym`` -> grasps.h5 and
     mesh.ply, ``contact_graspnet`` -> grasps_cgn.npz, ``ros2`` -> grasps_ros2.mcap) into ``out_dir`` (replaced atomically as a
     whole) -> the summary dict."""
+    # deferred: heavy optional dependency (pyarrow)
     from fgcore.artifacts import atomic_dir, write_json
     from fgcore.grasps import write_grasps
 
@@ -191,8 +192,6 @@ def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig
         write_json({k: v for k, v in s.items() if k != "timings_s"}, tmp / "summary.json")  # deterministic
         write_json(s["timings_s"], tmp / "timings.json")  # wall-clock seconds: differs run to run
         if formats:
-            from fgcore.predict.api import Grasps
-
             grasps = Grasps.from_result(result)
             if "acronym" in formats:
                 grasps.to_acronym_h5(tmp / EXPORTS["acronym"])

@@ -21,6 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.transforms import matrix_to_quat
+from fgcore.viz.wire import gripper_segments
+
 _TIME = "int32 sec\nuint32 nanosec\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
 _POINT = "float64 x\nfloat64 y\nfloat64 z\n"
@@ -68,8 +71,6 @@ def _header(frame_id: str, stamp_ns: int) -> dict:
 
 def pose_dicts(T: np.ndarray) -> list[dict]:
     """(N, 4, 4) rigid transforms -> ``geometry_msgs/Pose`` dicts (position m, quaternion xyzw)."""
-    from fgcore.transforms import matrix_to_quat
-
     out = []
     for M in np.asarray(T, dtype=np.float64).reshape(-1, 4, 4):
         q = matrix_to_quat(M[:3, :3])
@@ -81,8 +82,6 @@ def pose_dicts(T: np.ndarray) -> list[dict]:
 def marker_dicts(T: np.ndarray, width: np.ndarray, frame_id: str, stamp_ns: int, line_width: float = 0.002) -> list[dict]:
     """One LINE_LIST wire gripper (``fgcore.viz.wire.gripper_segments``, points in ``frame_id``)
     per grasp (N, 4, 4) at its opening (N,), id = rank, the best red and the others green."""
-    from fgcore.viz.wire import gripper_segments
-
     segs = gripper_segments(T, width) if len(width) else np.zeros((0, 4, 2, 3))
     identity = {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}
     out = []
@@ -100,6 +99,7 @@ def write_ros2_grasps(path: str | Path, T_frame_gripper: np.ndarray, width: np.n
     """Write the grasps (N, 4, 4) in ``frame_id``, openings (N,) m and confidences (N,), rank
     order, as ROS 2 messages (``TOPICS``) at log time ``stamp_ns``, atomically. Bytes depend only
     on the inputs."""
+    # deferred: heavy optional dependency (mcap_ros2; pyarrow under fgcore.artifacts)
     from mcap_ros2.writer import Writer
 
     from fgcore.artifacts import atomic_path

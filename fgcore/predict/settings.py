@@ -7,11 +7,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-
 from fgcore import gripper
-from fgcore.config import check
+from fgcore.config import check, from_dict, load_base, load_params
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.config import InferGeometryConfig
 from fgcore.observation import SegmentConfig
+from fgcore.sim.config import SimConfig
 
 
 @dataclass(frozen=True)
@@ -78,10 +79,7 @@ def load_settings(params: str | Path | None) -> Settings:
     """Typed settings from a params.yaml (sections ``base``, ``predict``, ``transfer``, ``sim``,
     ``infer_geometry``, and ``gripper``, made the active one; every missing section takes its
     defaults). ``None``: all defaults."""
-    from fgcore.config import from_dict, load_base, load_params
-    from fgcore.geometry.config import InferGeometryConfig
-    from fgcore.sim.config import SimConfig
-    from fgcore.transfer.pipeline import TransferConfig
+    from fgcore.transfer.pipeline import TransferConfig  # deferred: heavy optional dependency (torch)
 
     data = load_params(params) if params is not None else {}
     gripper.activate(data.get("gripper"))  # the hand of the predicted grasps (and the filter's)
