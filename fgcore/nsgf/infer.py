@@ -3,7 +3,9 @@
 5k points sampled uniformly on the surface -> one batched forward pass -> keep q > 0 ->
 geometry-aware width -> poses from the gripper model -> drop poses whose gripper (box model
 surface points at the pre-grasp opening) enters the object's occupancy or goes below the table
-plane, or whose boxes contain object surface points (thin walls) -> rank by the shape-aware confidence (mean over the two contacts) -> a ``grasps/v1`` table.
+plane, or whose boxes contain object surface points (thin walls) -> drop grasps whose closing
+axis leaves the friction cone at a contact (``contact_cone_deg``, the mesh's normals) -> rank by
+the shape-aware confidence (mean over the two contacts) -> a ``grasps/v1`` table.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from fgcore import gripper
 from fgcore.config import check
 from fgcore.grasps import make_grasps_table
 from fgcore.nsgf.model import NSGF, run_field
+from fgcore.nsgf.surface import closest_fn, contact_angles
 from fgcore.nsgf.targets import check_mesh, object_scale
 from fgcore.nsgf.width import refine_width
 
@@ -55,6 +58,10 @@ class InferConfig:
     occupancy test of box points misses walls thinner than their spacing (bowls, mug rims); 0 = off."""
     penetration_tolerance: float = 0.002
     """Surface points may enter the boxes this deep (m), as the simulator's initial-collision test."""
+    contact_cone_deg: float = 45.0
+    """Drop grasps whose closing axis is more than this from the surface normal at either contact
+    (deg; ``nsgf.surface.contact_angles`` on the mesh inferred on): outside the friction cone
+    they slip. 45 = atan(1.0), the simulator's friction (``sim.friction``); 90 = off."""
 
     def validate(self) -> None:
         check(self.n_points >= 1, "n_points", "must be >= 1")
@@ -65,6 +72,7 @@ class InferConfig:
         check(0 < self.collision_level < 1, "collision_level", "must be in (0, 1)")
         check(self.surface_points >= 0, "surface_points", "must be >= 0")
         check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
+        check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
 
 
 def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -176,7 +184,7 @@ def infer_grasps(
     ``table``: the table plane in the mesh frame (a height or [n, d], see ``as_table_plane``;
     default: z = the mesh's lowest point). Returns the ``grasps/v1`` table
     (rank 0 = best; ``validity`` = q logit, ``confidence`` = shape-aware confidence) and counts /
-    timings (ms) of each step.
+    timings (ms) of each step (``ms_collision`` includes the friction-cone test).
     """
     t0 = time.perf_counter()
     scale = object_scale(mesh) if scale is None else float(scale)
@@ -199,8 +207,13 @@ def infer_grasps(
     surface = sample_surface(mesh, cfg.surface_points, rng)[0] if cfg.surface_points else None
     hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table, cfg, bounds=_padded_bounds(mesh), surface=surface)
     ok = ~(hit_obj | hit_tab)
+    wf = w.numpy()[f].astype(np.float64)
+    off_cone = np.zeros(len(T), dtype=bool)
+    if cfg.contact_cone_deg < 90 and ok.any():
+        off_cone[ok] = contact_angles(closest_fn(mesh), gripper.contacts(T[ok], wf[ok])) > cfg.contact_cone_deg
+    ok &= ~off_cone
     t3 = time.perf_counter()
-    T, width = T[ok], w.numpy()[f][ok].astype(np.float64)
+    T, width = T[ok], wf[ok]
     logit = out.logit[keep].numpy()[f][ok].astype(np.float64)
     c = gripper.contacts(T, width)
     conf = 0.5 * (confidence_fn(torch.as_tensor(c[:, 0], dtype=torch.float32)) + confidence_fn(torch.as_tensor(c[:, 1], dtype=torch.float32)))
@@ -217,6 +230,7 @@ def infer_grasps(
         "n_width_not_found": int((~found).sum()),
         "n_collision_table": int(hit_tab.sum()),
         "n_collision_object": int(hit_obj.sum()),
+        "n_off_cone": int(off_cone.sum()),
         "n_grasps": int(len(T)),
         "ms_forward": 1e3 * (t1 - t0),
         "ms_width": 1e3 * (t2 - t1),

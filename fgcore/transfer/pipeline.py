@@ -42,7 +42,7 @@ from fgcore.nsgf.infer import InferConfig, infer_grasps, sample_surface
 from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
-from fgcore.transfer.surface import closest_fn, exit_fn
+from fgcore.nsgf.surface import closest_fn, exit_fn
 
 log = logging.getLogger(__name__)
 

@@ -101,13 +101,13 @@ def transfer_grasps(
     T_src : (N, 4, 4) source gripper poses; w_src : (N,) their openings.
     centres_src, centres_tgt : (S, 3) primitive centres of source and target (NaN = missing).
     closest_fn : callable (K, 3) points -> ((K, 3) closest target-surface points,
-        (K, 3) outward unit normals there), e.g. ``fgcore.transfer.surface.closest_fn(mesh)``.
+        (K, 3) outward unit normals there), e.g. ``fgcore.nsgf.surface.closest_fn(mesh)``.
     max_contact_shift : drop a grasp whose moved contact is farther than this (m) from the target
         surface (a correspondence that lands in free space).
     min_normal_gap : keep the source baseline when |n_right - n_left| is below this (parallel
         normals give no antipodal direction).
     exit_fn : callable (origins, dirs) -> distances to the first surface hit (e.g.
-        ``fgcore.transfer.surface.exit_fn(mesh)``). With it the grasp is anchored at the target
+        ``fgcore.nsgf.surface.exit_fn(mesh)``). With it the grasp is anchored at the target
         point closest to the moved left contact and its width is where a ray from there along the
         new baseline leaves the solid (right for a wall that the target's shape made thicker or
         thinner); without it the width is the gap between the two projected contacts.

@@ -1,5 +1,7 @@
 """Fitting on a synthetic cylinder label set, then dense inference on it."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -11,6 +13,7 @@ from fgcore.nsgf.fields import CylinderField
 from fgcore.nsgf.fit import FitConfig, evaluate_nsgf, fit_nsgf
 from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps
 from fgcore.nsgf.model import NSGFConfig, build_model
+from fgcore.nsgf.surface import closest_fn, contact_angles
 from fgcore.nsgf.targets import TargetConfig, build_targets
 from fgcore.nsgf.width import refine_width
 
@@ -106,6 +109,16 @@ def test_inference_gives_ranked_collision_free_grasps_on_the_surface(fitted):
     assert (np.diff(conf) <= 1e-12).all() and table.column("rank").to_pylist() == list(range(table.num_rows))
     obj, tab = gripper_collisions(T, w, FIELD.occupancy, -H_CYL / 2, cfg)
     assert not obj.any() and not tab.any()
+    assert stats["n_off_cone"] == 0 or stats["n_off_cone"] < stats["n_valid"]
+    # a narrower friction cone keeps exactly the grasps of the wider one that lie inside it
+    narrow, nstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
+                                  dataclasses.replace(cfg, contact_cone_deg=10.0), np.random.default_rng(0), object_id="cyl")
+    angles = contact_angles(closest_fn(mesh), c)
+    assert narrow.num_rows == int((angles <= 10.0).sum()) < table.num_rows
+    assert nstats["n_off_cone"] == stats["n_off_cone"] + int((angles > 10.0).sum())
+    off, ostats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
+                               dataclasses.replace(cfg, contact_cone_deg=90.0), np.random.default_rng(0), object_id="cyl")
+    assert ostats["n_off_cone"] == 0 and off.num_rows == table.num_rows + stats["n_off_cone"]
     # deterministic
     table2, _ = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), object_id="cyl")
     assert table2.equals(table)

@@ -7,7 +7,7 @@ import trimesh
 
 from fgcore import gripper
 from fgcore.transfer.primitive_transfer import nearest_primitive, select_per_primitive, transfer_grasps
-from fgcore.transfer.surface import closest_fn
+from fgcore.nsgf.surface import closest_fn
 
 
 def side_grasps(radius, n=16, z=0.0):
@@ -82,7 +82,7 @@ def test_choose_targets_spreads_over_objects():
 
 
 def test_width_from_the_exit_ray_follows_a_thicker_target():
-    from fgcore.transfer.surface import exit_fn
+    from fgcore.nsgf.surface import exit_fn
 
     tgt = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=128)
     T, w = side_grasps(0.02)

@@ -1,4 +1,5 @@
-"""Closest-point and normal queries on a triangle mesh (open3d RaycastingScene, fast on CPU)."""
+"""Closest-point and normal queries on a triangle mesh (open3d RaycastingScene, fast on CPU):
+NSGF inference's contact-normal test and the transfer's anchoring of grasps on the target."""
 
 from __future__ import annotations
 
@@ -50,3 +51,23 @@ def closest_fn(mesh: trimesh.Trimesh):
         return q, n
 
     return query
+
+
+def contact_angles(closest, contacts: np.ndarray) -> np.ndarray:
+    """The larger angle (deg) at each grasp between its closing axis and the surface normal at
+    its two contacts -> (N,).
+
+    ``closest``: a ``closest_fn(mesh)`` callable; ``contacts``: (N, 2, 3) left and right contact
+    points (object frame, m). The normal is that of the face nearest each contact, unsigned (the
+    two faces of a thin wall count alike), so 0 deg is an antipodal pair and 90 deg a contact
+    the fingers only graze. A grasp is force-closed by two point contacts with friction mu only
+    if both angles are below atan(mu) (Nguyen 1988).
+    """
+    c = np.asarray(contacts, dtype=np.float64).reshape(-1, 2, 3)
+    if len(c) == 0:
+        return np.zeros(0)
+    axis = c[:, 1] - c[:, 0]
+    axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
+    _, n = closest(c.reshape(-1, 3))
+    cos = np.abs(np.einsum("nkj,nj->nk", n.reshape(-1, 2, 3), axis))
+    return np.degrees(np.arccos(np.clip(cos.min(axis=1), 0.0, 1.0)))
