@@ -164,13 +164,13 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
         bases = list(tqdm(shapes_it, desc="base shapes", unit="shape", leave=False))
         splits: dict[str, str] = {}
         for category in base.categories:
-            names = [b.name for b in bases if b.category == category and b.mesh is not None]
-            if not names:
+            usable = [b for b in bases if b.category == category and b.mesh is not None]
+            if not usable:
                 rejected = Counter(b.rejection for b in bases if b.category == category)
                 why = f"all {sum(rejected.values())} rejected ({', '.join(f'{k}: {v}' for k, v in sorted(rejected.items()))})" \
                     if rejected else "none found"
                 raise FuncGraspError(f"augment: no usable {category} mesh from source {_where(base, cfg, category)}: {why}")
-            splits.update(split_by_source(base, cfg, [b for b in bases if b.category == category and b.mesh is not None]))
+            splits.update(split_by_source(base, cfg, usable))
         rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes", base.registry)
         write_table({f.name: [r[f.name] for r in rows] for f in OBJECTS_SCHEMA}, OBJECTS_SCHEMA, tmp / "objects.parquet")
         metrics = _metrics(rows, bases)

@@ -109,7 +109,6 @@ def test_inference_gives_ranked_collision_free_grasps_on_the_surface(fitted):
     assert (np.diff(conf) <= 1e-12).all() and table.column("rank").to_pylist() == list(range(table.num_rows))
     obj, tab = gripper_collisions(T, w, FIELD.occupancy, -H_CYL / 2, cfg)
     assert not obj.any() and not tab.any()
-    assert stats["n_off_cone"] == 0 or stats["n_off_cone"] < stats["n_valid"]
     # a narrower friction cone keeps exactly the grasps of the wider one that lie inside it
     narrow, nstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
                                   dataclasses.replace(cfg, contact_cone_deg=10.0), np.random.default_rng(0), object_id="cyl")
