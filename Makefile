@@ -5,7 +5,7 @@ PYTHON ?= python3
 export PATH := $(CURDIR)/$(VENV)/bin:$(PATH)
 export PYTHONHASHSEED := 0
 
-.PHONY: repro test bench env clean-env constraints
+.PHONY: repro test bench profile env clean-env constraints
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -23,7 +23,12 @@ test: $(VENV)/.installed
 	pytest
 
 bench: $(VENV)/.installed
+	$(VENV)/bin/pip install -q -c constraints.txt -e '.[bench]'
 	python -m benchmarks.run
+
+profile: $(VENV)/.installed  # the whole DAG, forced, cold decomposition cache (~50 min)
+	$(VENV)/bin/pip install -q -c constraints.txt -e '.[bench]'
+	python -m benchmarks.profile_stages
 
 clean-env:
 	rm -rf $(VENV)

@@ -90,6 +90,7 @@ render:
     pixel_dropout: 0.003
     quantize_mm: true
   depth_encoding: 16UC1     # 16UC1 (uint16 mm, lossless with quantize_mm) or 32FC1 (float32 m)
+  depth_margin_px: 16       # views.mcap keeps depth within this many px of the object mask; -1 = whole frame
   max_objects: 0            # per category, 0 = all
   contact_sheet_views: 12
 annotate_source:

@@ -4,7 +4,8 @@ Every module ``stages/<name>.py`` that defines ``main`` becomes ``funcgrasp <nam
 the same name as its dvc.yaml stage, params.yaml section and ``artifacts/<name>/`` folder).
 Stage modules import heavy libraries inside ``main`` so ``funcgrasp --help`` stays fast.
 A ``FuncGraspError`` or an ``OSError`` (unreadable file, disk full) is printed as one line on
-stderr and exits with status 2.
+stderr and exits with status 2. With ``FUNCGRASP_PROFILE_DIR`` set, each command records its
+wall, CPU and peak memory there (``fgcore.stage_profile``).
 """
 
 from __future__ import annotations
@@ -12,11 +13,13 @@ from __future__ import annotations
 import functools
 import importlib
 import logging
+import os
 import pkgutil
 import sys
 
 import typer
 
+from fgcore import stage_profile
 from fgcore.errors import FuncGraspError, os_error_line
 
 app = typer.Typer(
@@ -71,7 +74,11 @@ def main() -> None:
     """Entry point of the ``funcgrasp`` script."""
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s", stream=sys.stderr)
     _register()
-    app()
+    if os.environ.get(stage_profile.ENV_DIR):  # benchmarks/profile_stages.py
+        with stage_profile.StageProfile(sys.argv[1:]):
+            app()
+    else:
+        app()
 
 
 if __name__ == "__main__":

@@ -312,3 +312,38 @@ def test_filters_skip_other_views(tmp_path):
     (v,) = read_views(tmp_path / "v.mcap", object_ids=["obj1"])
     assert np.array_equal(v.depth, views[1].depth) and np.array_equal(v.T_world_obj, views[1].T_world_obj)
     assert list(read_views(tmp_path / "v.mcap", categories=["bottle"])) == []
+
+
+def test_depth_near_mask_keeps_a_square_neighbourhood_of_the_mask():
+    from fgcore.views import depth_near_mask
+
+    d = np.full((9, 9), 0.5, np.float32)
+    m = np.zeros((9, 9), bool)
+    m[4, 4] = True
+    out = depth_near_mask(d, m, 2)
+    assert np.array_equal(out > 0, np.pad(np.ones((5, 5), bool), 2)) and d.min() == 0.5  # input untouched
+    assert np.array_equal(depth_near_mask(d, m, 0) > 0, m)
+
+
+def test_depth_margin_keeps_what_readers_of_the_mask_read(tmp_path):
+    """With a margin the recording keeps the masked depth (so partial clouds) bit for bit, zero
+    far from the mask, and says so in its metadata; the in-memory views are not modified."""
+    from mcap.reader import make_reader
+
+    from fgcore.views import RECORDING_METADATA
+
+    views = _views(2)
+    for v in views:
+        v.mask[:] = False
+        v.mask[20:30, 30:40] = True
+    before = [v.depth.copy() for v in views]
+    write_views(tmp_path / "m.mcap", views, depth_margin_px=3)
+    back = list(read_views(tmp_path / "m.mcap"))
+    for a, b, d0 in zip(views, back, before):
+        assert np.array_equal(a.depth, d0)
+        assert np.array_equal(a.partial_cloud(), b.partial_cloud())
+        assert np.array_equal(b.depth[17:33, 27:43], a.depth[17:33, 27:43])
+        assert not b.depth[:17].any() and not b.depth[:, 44:].any()
+    with open(tmp_path / "m.mcap", "rb") as fh:
+        meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
+    assert meta[RECORDING_METADATA]["depth_region"] == "mask+3px"

@@ -4,7 +4,8 @@ Input: an ``evaluation/v1`` table (``fgcore.evaluation.protocol``). Per method, 
 category: s_omni (mean over objects of the scored success rate; objects with no valid grasp count
 as 0), the mean number of valid grasps per object, and s_best (share of objects whose rank-0 grasp
 succeeds; no grasp = failure), each with a 95% interval. "avg" is the plain mean over categories,
-as in the paper.
+as in the paper, with its interval in ``omni_ci95`` / ``best_ci95``
+(``fgcore.evaluation.stats.mean_of_category_rates``).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pyarrow as pa
 
-from fgcore.evaluation.stats import binomial_rate, mean_of_rates
+from fgcore.evaluation.stats import Rate, binomial_rate, mean_of_category_rates, mean_of_rates
 
 METHOD_LABELS = {
     "funcgrasp": "FuncGrasp (ours)",
@@ -59,9 +60,13 @@ def summarize(table: pa.Table, categories: tuple[str, ...]) -> dict:
                     "scored_grasps": int(sum(r["scored"] for r in rs)),
                 }
             if per_cat:
+                omni = mean_of_category_rates([Rate(**v["omni"]) for v in per_cat.values()])
+                best = mean_of_category_rates([Rate(**v["best"]) for v in per_cat.values()])
                 per_cat["avg"] = {
-                    "omni": float(np.nanmean([v["omni"]["value"] for v in per_cat.values()])),
-                    "best": float(np.nanmean([v["best"]["value"] for v in per_cat.values()])),
+                    "omni": omni.value,
+                    "omni_ci95": [omni.lo, omni.hi],
+                    "best": best.value,
+                    "best_ci95": [best.lo, best.hi],
                     "grasps_per_object": float(np.mean([v["grasps_per_object"] for v in per_cat.values()])),
                 }
             out[method][mode] = per_cat
@@ -72,6 +77,31 @@ def _pct(rate: dict) -> str:
     if rate["value"] is None or not np.isfinite(rate["value"]):
         return "n/a"
     return f"{100 * rate['value']:.1f}% [{100 * rate['lo']:.0f}, {100 * rate['hi']:.0f}]"
+
+
+def _avg_rate(avg: dict, key: str) -> dict:
+    """An "avg" entry's rate ``key`` (omni or best) in the shape ``_pct`` reads."""
+    lo, hi = avg.get(f"{key}_ci95", (float("nan"), float("nan")))
+    return {"value": avg[key], "lo": lo, "hi": hi}
+
+
+def separation_lines(summary: dict, mode: str, method: str = "funcgrasp") -> list[str]:
+    """One sentence per other method: does ``method``'s average omni interval lie above, below, or
+    overlap the other's (in ``mode``)? Empty when ``method`` has no average in that mode."""
+    ours = summary.get(method, {}).get(mode, {}).get("avg")
+    if not ours or "omni_ci95" not in ours:
+        return []
+    lo, hi = ours["omni_ci95"]
+    out = []
+    for other, modes in summary.items():
+        theirs = modes.get(mode, {}).get("avg")
+        if other == method or not theirs or "omni_ci95" not in theirs:
+            continue
+        olo, ohi = theirs["omni_ci95"]
+        verdict = "above, intervals apart" if lo > ohi else "below, intervals apart" if hi < olo else "intervals overlap"
+        out.append(f"Average omni, {METHOD_LABELS.get(method, method)} [{100 * lo:.1f}, {100 * hi:.1f}] vs "
+                   f"{METHOD_LABELS.get(other.split('@')[0], other)} [{100 * olo:.1f}, {100 * ohi:.1f}]: {verdict}.")
+    return out
 
 
 def markdown_table(summary: dict, mode: str, categories: tuple[str, ...], title: str) -> str:
@@ -85,11 +115,15 @@ def markdown_table(summary: dict, mode: str, categories: tuple[str, ...], title:
         cells = [METHOD_LABELS.get(method.split("@")[0], method) + (f" ({method.split('@')[1]})" if "@" in method else "")]
         for c in categories:
             cells.append(f"{_pct(row[c]['omni'])} ({row[c]['grasps_per_object']:.0f})" if c in row else "-")
-        cells.append(f"{100 * row['avg']['omni']:.1f}% ({row['avg']['grasps_per_object']:.0f})" if "avg" in row else "-")
+        cells.append(f"{_pct(_avg_rate(row['avg'], 'omni'))} ({row['avg']['grasps_per_object']:.0f})" if "avg" in row else "-")
         for c in categories:
             cells.append(_pct(row[c]["best"]) if c in row else "-")
-        cells.append(f"{100 * row['avg']['best']:.1f}%" if "avg" in row else "-")
+        cells.append(_pct(_avg_rate(row["avg"], "best")) if "avg" in row else "-")
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Omni-grasp: success over valid grasps, mean over objects (grasps per object in parentheses); "
-              "best-grasp: success of the top-ranked grasp over objects. 95% intervals in brackets."]
+              "best-grasp: success of the top-ranked grasp over objects. 95% intervals in brackets "
+              "(the average's: root-sum-square of the categories' half-widths over their number)."]
+    sep = separation_lines(summary, mode)
+    if sep:
+        lines += [""] + sep
     return "\n".join(lines) + "\n"

@@ -79,3 +79,19 @@ def mean_of_rates(successes: np.ndarray, trials: np.ndarray, empty_as_zero: bool
     se_between = rates.std(ddof=1) / math.sqrt(m)
     half = math.sqrt((Z95 * se_between) ** 2 + float(np.sum(half_obj**2)) / m**2)
     return Rate(mean, max(0.0, mean - half), min(1.0, mean + half), m)
+
+
+def mean_of_category_rates(rates: list[Rate]) -> Rate:
+    """The plain mean over categories of their rates (the paper's "avg"), with a 95% interval.
+
+    The categories' objects are disjoint samples, so the mean's half-width is the root-sum-square
+    of the categories' half-widths divided by their number (each half-width taken as half its
+    interval's length: a symmetric approximation of Wilson intervals). Categories with a NaN rate
+    are skipped; ``n`` is the number of categories averaged.
+    """
+    keep = [r for r in rates if np.isfinite(r.value)]
+    if not keep:
+        return Rate(float("nan"), 0.0, 1.0, 0)
+    mean = float(np.mean([r.value for r in keep]))
+    half = math.sqrt(sum((0.5 * (r.hi - r.lo)) ** 2 for r in keep)) / len(keep)
+    return Rate(mean, max(0.0, mean - half), min(1.0, mean + half), len(keep))

@@ -101,6 +101,11 @@ class RenderConfig:
     depth_encoding: str = "16UC1"
     """Depth encoding in views.mcap: "16UC1" (uint16 mm: lossless for the mm-quantised depth of
     ``noise.quantize_mm``, and a fraction of the size) or "32FC1" (float32 m, exact for any depth)."""
+    depth_margin_px: int = 16
+    """views.mcap keeps the depth of the object's mask grown by this many pixels (a square
+    neighbourhood) and stores 0 (no return) elsewhere; -1 keeps the whole frame. Every stage reads
+    depth only under the mask (partial clouds, TSDFs), and the table's sensor noise is most of the
+    recording's bytes: 16 px gives about 8 MB for the default 870 views, the whole frame 205 MB."""
     max_objects: int = 0
     """Render only the first n accepted objects per category (0 = all); for quick runs."""
     contact_sheet_views: int = 12
@@ -127,5 +132,6 @@ class RenderConfig:
         check(self.depth_encoding in ("32FC1", "16UC1"), "depth_encoding", f"must be 32FC1 or 16UC1, got {self.depth_encoding!r}")
         check(self.depth_encoding == "32FC1" or (self.noise.enabled and self.noise.quantize_mm), "depth_encoding",
               "16UC1 stores whole millimetres: it needs noise.enabled and noise.quantize_mm (else use 32FC1)")
+        check(self.depth_margin_px >= -1, "depth_margin_px", "must be >= 0, or -1 for the whole frame")
         check(self.max_objects >= 0, "max_objects", "must be >= 0")
         check(self.contact_sheet_views >= 1, "contact_sheet_views", "must be >= 1")

@@ -164,7 +164,7 @@ def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artif
             yield view
 
     with atomic_dir(out_dir) as tmp:
-        write_views(tmp / "views.mcap", stream(), depth_encoding=cfg.depth_encoding)
+        write_views(tmp / "views.mcap", stream(), depth_encoding=cfg.depth_encoding, depth_margin_px=cfg.depth_margin_px)
         write_table(views_table(index), VIEWS_SCHEMA, tmp / "views.parquet")
         save_contact_sheet(
             tmp / "contact_sheet.png",

@@ -7,7 +7,8 @@ Recording format (written by :func:`write_views`, read by :func:`read_views`; do
 
     /camera/calibration  foxglove.CameraCalibration  K, width, height, frame_id "camera"
     /camera/mask         foxglove.RawImage mono8     255 = object pixels (optional for readers)
-    /camera/depth        foxglove.RawImage 32FC1     metres, 0 = no return (16UC1 mm accepted)
+    /camera/depth        foxglove.RawImage 32FC1     metres, 0 = no return (16UC1 mm accepted); the render
+                                                     keeps it only near the mask (``depth_region``)
     /tf                  foxglove.FrameTransforms    world->camera, and world->object for our renders
     metadata "funcgrasp.view" (one record per view): view_id, object_id, category, split,
              log_time_ns, and T_world_cam / T_world_obj as 16 exact floats (row-major JSON)
@@ -45,7 +46,7 @@ from fgcore.views.view import (
     pose_from_tq,
     quat_to_matrix,
 )
-from fgcore.views.write import write_views
+from fgcore.views.write import depth_near_mask, write_views
 
 __all__ = [
     "DEPTH_ENCODINGS",
@@ -56,6 +57,7 @@ __all__ = [
     "VIEW_PERIOD_NS",
     "View",
     "decode_image",
+    "depth_near_mask",
     "encode_depth",
     "index_row",
     "matrix_to_quat",

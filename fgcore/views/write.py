@@ -38,6 +38,17 @@ def _transform(ns: int, parent: str, child: str, T: np.ndarray):
     )
 
 
+def depth_near_mask(depth: np.ndarray, mask: np.ndarray, margin_px: int) -> np.ndarray:
+    """(H, W) depth -> a copy that keeps the pixels within ``margin_px`` (Chebyshev distance) of
+    the (H, W) bool ``mask`` and is 0 (no return) elsewhere; the input is not modified."""
+    from scipy.ndimage import maximum_filter
+
+    keep = np.asarray(mask, bool)
+    if margin_px > 0:
+        keep = maximum_filter(keep, size=2 * int(margin_px) + 1, mode="constant", cval=False)
+    return np.where(keep, depth, np.zeros((), depth.dtype))
+
+
 def _pose_text(T: np.ndarray) -> str:
     """(4, 4) -> JSON list of 16 floats written with repr (float64 round-trips exactly)."""
     return "[" + ", ".join(repr(float(x)) for x in np.asarray(T, dtype=np.float64).reshape(-1)) + "]"
@@ -49,6 +60,7 @@ def write_views(
     *,
     topic_prefix: str = "/camera",
     depth_encoding: str = "32FC1",
+    depth_margin_px: int = -1,
     world_frame: str = "world",
     object_frame: str = "object",
 ) -> int:
@@ -61,6 +73,9 @@ def write_views(
         (log times must increase).
     topic_prefix : camera topics are ``<prefix>/depth``, ``<prefix>/mask``, ``<prefix>/calibration``.
     depth_encoding : "32FC1" (float32 metres, exact) or "16UC1" (uint16 millimetres, rounded).
+    depth_margin_px : >= 0: of a view with a mask, keep the depth within this many pixels of the
+        mask (``depth_near_mask``) and write 0 (no return) elsewhere; -1: the whole frame. The
+        recording's metadata says which (``depth_region``).
     world_frame, object_frame : frame names on /tf (parent, and the object's child frame).
 
     Bytes depend only on the inputs: explicit log times, fixed compression, no wall-clock time.
@@ -76,7 +91,9 @@ def write_views(
     last = -1
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         out = McapOut(fh)
-        out.metadata(RECORDING_METADATA, {"format": FORMAT_VERSION, "topic_prefix": topic_prefix, "world_frame": world_frame, "object_frame": object_frame})
+        region = "frame" if depth_margin_px < 0 else f"mask+{int(depth_margin_px)}px"
+        out.metadata(RECORDING_METADATA, {"format": FORMAT_VERSION, "topic_prefix": topic_prefix, "world_frame": world_frame,
+                                          "object_frame": object_frame, "depth_region": region})
         # Register channels in a fixed order so channel ids do not depend on which views come first.
         out.channel("/tf", FrameTransforms)
         out.channel(f"{topic_prefix}/calibration", CameraCalibration)
@@ -106,7 +123,8 @@ def write_views(
             if view.mask is not None:
                 m = np.where(view.mask, 255, 0).astype(np.uint8)
                 out.write(f"{topic_prefix}/mask", RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding="mono8", step=w, data=m.tobytes()), t)
-            data, step = encode_depth(view.depth, depth_encoding)
+            depth = view.depth if depth_margin_px < 0 or view.mask is None else depth_near_mask(view.depth, view.mask, depth_margin_px)
+            data, step = encode_depth(depth, depth_encoding)
             out.write(f"{topic_prefix}/depth", RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding=depth_encoding, step=step, data=data), t)
             meta = {"view_id": view.view_id, "log_time_ns": str(t), "T_world_cam": _pose_text(view.T_world_cam)}
             if view.T_world_obj is not None:

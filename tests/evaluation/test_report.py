@@ -32,3 +32,28 @@ def test_omni_and_best_known_values():
     assert s["avg"]["omni"] == pytest.approx(s["mug"]["omni"]["value"])
     md = markdown_table(summarize(table(recs), ("mug",)), "executed", ("mug",), "t")
     assert "FuncGrasp (ours)" in md and "41.7%" in md
+
+
+def test_average_interval_is_the_root_sum_square_of_category_half_widths():
+    from fgcore.evaluation.stats import Rate, mean_of_category_rates
+
+    avg = mean_of_category_rates([Rate(0.8, 0.7, 0.9, 10), Rate(0.6, 0.5, 0.7, 10), Rate(float("nan"), 0.0, 1.0, 0)])
+    assert avg.value == pytest.approx(0.7) and avg.n == 2
+    assert avg.hi - avg.value == pytest.approx((0.1**2 + 0.1**2) ** 0.5 / 2)  # narrower than either category's
+
+
+def test_report_says_whether_the_average_intervals_are_apart():
+    good = [True] * 40
+    bad = [True] * 10 + [False] * 30
+    recs = []
+    for cat in ("mug", "bowl"):
+        for k in range(6):
+            recs += rows("funcgrasp", f"{cat}{k}", good, 900, category=cat) + rows("antipodal_cloud", f"{cat}{k}", bad, 50, category=cat)
+    s = summarize(table(recs), ("mug", "bowl"))
+    lo, hi = s["funcgrasp"]["executed"]["avg"]["omni_ci95"]
+    assert lo <= s["funcgrasp"]["executed"]["avg"]["omni"] <= hi
+    md = markdown_table(s, "executed", ("mug", "bowl"), "t")
+    assert "above, intervals apart" in md and "Antipodal sampler" in md
+    same = summarize(table([r | {"method": "antipodal_cloud"} for r in recs if r["method"] == "funcgrasp"] + recs[:0]
+                           + [r for r in recs if r["method"] == "funcgrasp"]), ("mug", "bowl"))
+    assert "intervals overlap" in markdown_table(same, "executed", ("mug", "bowl"), "t")
