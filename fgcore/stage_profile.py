@@ -80,13 +80,14 @@ class StageProfile:
         # py-spy writes its file when this process exits; it is not waited for here.
 
 
-def top_functions(raw_path: str | Path, n: int = 15) -> dict:
+def top_functions(raw_path: str | Path, n: int = 15, inclusive_prefix: str = "fgcore/") -> dict:
     """Summarise a py-spy raw file (``frame;frame;... count`` lines, root first).
 
     Returns {"samples": total, "self": [[function, share], ...], "inclusive": [...]}: the ``n``
-    functions with the largest share of samples at the top of the stack (self) and anywhere in it
-    (inclusive, each function counted once per stack). Process roots (``process 123:"..."``) are
-    dropped from the function lists.
+    functions with the largest share of samples at the top of the stack (self), and the ``n``
+    project functions (file under ``inclusive_prefix``, the CLI wrapper excluded) with the largest
+    share anywhere in it (inclusive, each function counted once per stack). Process roots
+    (``process 123:"..."``) are dropped.
     """
     self_c: Counter = Counter()
     incl: Counter = Counter()
@@ -102,7 +103,8 @@ def top_functions(raw_path: str | Path, n: int = 15) -> dict:
         total += c
         self_c[frames[-1]] += c
         for f in set(frames):
-            incl[f] += c
+            if f"({inclusive_prefix}" in f and "(fgcore/cli.py" not in f:
+                incl[f] += c
 
     def rank(counter: Counter) -> list:
         return [[f, round(k / total, 4)] for f, k in counter.most_common(n)] if total else []

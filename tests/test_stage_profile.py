@@ -27,12 +27,12 @@ def test_record_has_wall_cpu_memory_and_the_exit_code(tmp_path):
 
 def test_top_functions_self_and_inclusive_shares(tmp_path):
     raw = tmp_path / "s.txt"
-    raw.write_text('process 1:"python x";main (a.py);f (a.py);g (b.py) 6\n'
-                   "main (a.py);f (a.py) 2\n"
-                   "main (a.py);g (b.py);g (b.py) 2\n"
+    raw.write_text('process 1:"python x";main (fgcore/cli.py:9);f (fgcore/a.py:1);g (fgcore/b.py:2) 6\n'
+                   "main (fgcore/cli.py:9);f (fgcore/a.py:1) 2\n"
+                   "main (fgcore/cli.py:9);g (fgcore/b.py:2);g (fgcore/b.py:2);h (numpy/x.py:3) 2\n"
                    "garbage\n")
     top = top_functions(raw)
     assert top["samples"] == 10
-    assert dict(map(tuple, top["self"])) == {"g (b.py)": 0.8, "f (a.py)": 0.2}
-    incl = dict(map(tuple, top["inclusive"]))
-    assert incl["main (a.py)"] == 1.0 and incl["g (b.py)"] == 0.8 and incl["f (a.py)"] == 0.8  # recursion counted once
+    assert dict(map(tuple, top["self"])) == {"g (fgcore/b.py:2)": 0.6, "f (fgcore/a.py:1)": 0.2, "h (numpy/x.py:3)": 0.2}
+    incl = dict(map(tuple, top["inclusive"]))  # project functions only, the CLI wrapper left out
+    assert incl == {"g (fgcore/b.py:2)": 0.8, "f (fgcore/a.py:1)": 0.8}  # recursion counted once
