@@ -212,6 +212,7 @@ fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/ns
     surface_points: 4096    # object points tested against the gripper boxes
     penetration_tolerance: 0.002  # m
     contact_cone_deg: 45.0  # drop grasps whose closing axis is > this from a contact's normal (atan of sim.friction 1.0; 90 = off)
+    collision_rolls_deg: []   # colliding grasps retried rolled about their closing axis by these angles (deg); [] = dropped
   field_views: 1            # rendered views fused for the source's ShapeField
   mesh_field_resolution: 64 # grid of the geometry: mesh field
   sim_label_grasps: 100     # label grasps re-simulated for labels_sim_success
@@ -287,6 +288,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
     surface_points: 4096
     penetration_tolerance: 0.002
     contact_cone_deg: 45.0
+    collision_rolls_deg: []
   baselines: true
 evaluate:                   # simulation on the true meshes (fgcore/evaluation)
   max_scored: 40            # grasps scored per object and method (uniform sample + the best); 0 = all

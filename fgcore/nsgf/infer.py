@@ -58,6 +58,10 @@ class InferConfig:
     occupancy test of box points misses walls thinner than their spacing (bowls, mug rims); 0 = off."""
     penetration_tolerance: float = 0.002
     """Surface points may enter the boxes this deep (m), as the simulator's initial-collision test."""
+    collision_rolls_deg: tuple[float, ...] = ()
+    """A grasp whose hand collides (object or table) is tried again rolled about its closing axis by
+    these angles (deg, in order, each from the predicted pose; the contacts stay where they are)
+    and kept at the first roll that is free; () = drop colliding grasps, as the paper does."""
     contact_cone_deg: float = 45.0
     """Drop grasps whose closing axis is more than this from the surface normal at either contact
     (deg; ``nsgf.surface.contact_angles`` on the mesh inferred on): outside the friction cone
@@ -73,6 +77,8 @@ class InferConfig:
         check(self.surface_points >= 0, "surface_points", "must be >= 0")
         check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
         check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
+        check(all(-180 < r < 180 and r != 0 for r in self.collision_rolls_deg), "collision_rolls_deg",
+              "angles must be non-zero and within (-180, 180) degrees")
 
 
 def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -159,6 +165,41 @@ def gripper_collisions(
     return hit_obj, hit_tab
 
 
+def roll_about_baseline(T_obj_gripper: np.ndarray, angle: float) -> np.ndarray:
+    """(N, 4, 4) poses -> the same grasps rolled by ``angle`` (rad) about their closing axis (the
+    gripper x axis) through the midpoint of the fingers, so both contact points stay put: the
+    approach z becomes cos(angle) z - sin(angle) y (a right-handed rotation about x)."""
+    T = np.array(T_obj_gripper, dtype=np.float64, copy=True).reshape(-1, 4, 4)
+    c, s = np.cos(angle), np.sin(angle)
+    y, z = T[:, :3, 1].copy(), T[:, :3, 2].copy()
+    mid = T[:, :3, 3] + gripper.active().contact_depth * z  # the point between the contacts
+    T[:, :3, 1], T[:, :3, 2] = c * y + s * z, c * z - s * y
+    T[:, :3, 3] = mid - gripper.active().contact_depth * T[:, :3, 2]
+    return T
+
+
+def roll_free(T: np.ndarray, width: np.ndarray, hit: np.ndarray, rolls_deg, collide) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Retry the colliding grasps rolled about their closing axes.
+
+    T : (N, 4, 4) poses, width : (N,), hit : (N,) bool collision verdicts of T; rolls_deg :
+    angles tried in order, each from the original pose; collide(T_sub, w_sub) -> (M,) bool.
+    Returns (poses with freed grasps rolled, (N,) bool still colliding, (N,) roll used in deg, 0 =
+    none).
+    """
+    T = np.array(T, dtype=np.float64, copy=True)
+    hit = np.array(hit, dtype=bool, copy=True)
+    used = np.zeros(len(T))
+    original = T.copy()
+    for deg in rolls_deg:
+        idx = np.nonzero(hit)[0]
+        if not len(idx):
+            break
+        T_try = roll_about_baseline(original[idx], np.radians(deg))
+        free = ~collide(T_try, width[idx])
+        T[idx[free]], hit[idx[free]], used[idx[free]] = T_try[free], False, deg
+    return T, hit, used
+
+
 def _padded_bounds(mesh: trimesh.Trimesh, pad: float = 0.01) -> np.ndarray:
     """(2, 3) mesh bounds grown by ``pad`` (m): a completed occupancy beyond them is ~0."""
     return np.asarray(mesh.bounds, np.float64) + np.array([[-pad], [pad]])
@@ -205,9 +246,18 @@ def infer_grasps(
     f = found.numpy()
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
     surface = sample_surface(mesh, cfg.surface_points, rng)[0] if cfg.surface_points else None
-    hit_obj, hit_tab = gripper_collisions(T, w.numpy()[f], occupancy_fn, table, cfg, bounds=_padded_bounds(mesh), surface=surface)
-    ok = ~(hit_obj | hit_tab)
     wf = w.numpy()[f].astype(np.float64)
+    bounds = _padded_bounds(mesh)
+    hit_obj, hit_tab = gripper_collisions(T, wf, occupancy_fn, table, cfg, bounds=bounds, surface=surface)
+    n_rolled = 0
+    if cfg.collision_rolls_deg and (hit_obj | hit_tab).any():
+        def collide(T_sub, w_sub):
+            o, t = gripper_collisions(T_sub, w_sub, occupancy_fn, table, cfg, bounds=bounds, surface=surface)
+            return o | t
+        T, still, used = roll_free(T, wf, hit_obj | hit_tab, cfg.collision_rolls_deg, collide)
+        n_rolled = int((used != 0).sum())
+        hit_obj, hit_tab = hit_obj & still, hit_tab & still
+    ok = ~(hit_obj | hit_tab)
     off_cone = np.zeros(len(T), dtype=bool)
     if cfg.contact_cone_deg < 90 and ok.any():
         off_cone[ok] = contact_angles(closest_fn(mesh), gripper.contacts(T[ok], wf[ok])) > cfg.contact_cone_deg
@@ -230,6 +280,7 @@ def infer_grasps(
         "n_width_not_found": int((~found).sum()),
         "n_collision_table": int(hit_tab.sum()),
         "n_collision_object": int(hit_obj.sum()),
+        "n_rolled": n_rolled,
         "n_off_cone": int(off_cone.sum()),
         "n_grasps": int(len(T)),
         "ms_forward": 1e3 * (t1 - t0),

@@ -121,6 +121,18 @@ def test_inference_gives_ranked_collision_free_grasps_on_the_surface(fitted):
     # deterministic
     table2, _ = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), object_id="cyl")
     assert table2.equals(table)
+    # the roll search keeps every grasp the plain check keeps and adds freed ones, all collision-free
+    # (no table, whose hits near the bottom no roll frees: the object collisions are the ones to free)
+    kw = dict(object_id="cyl", table=-1.0)
+    plain, pstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), **kw)
+    rolled, rstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
+                                  dataclasses.replace(cfg, collision_rolls_deg=(45.0, -45.0, 90.0, -90.0)), np.random.default_rng(0), **kw)
+    assert rstats["n_rolled"] > 0 and pstats["n_rolled"] == 0
+    assert rolled.num_rows == plain.num_rows + rstats["n_rolled"] - (rstats["n_off_cone"] - pstats["n_off_cone"])
+    assert rstats["n_collision_object"] == pstats["n_collision_object"] - rstats["n_rolled"]
+    Tr, wr = poses_and_widths(rolled)
+    obj, tab = gripper_collisions(Tr, wr, FIELD.occupancy, -1.0, cfg)
+    assert not obj.any() and not tab.any()
 
 
 def test_nan_during_fit_stops_with_a_message(fitted):
@@ -130,3 +142,31 @@ def test_nan_during_fit_stops_with_a_message(fitted):
         model.validity_head[-1].linear.bias.fill_(float("nan"))
     with pytest.raises(FuncGraspError, match="non-finite"):
         fit_nsgf(model, tg, FitConfig(iterations=3), np.random.default_rng(0), progress=False)
+
+
+def test_roll_about_the_closing_axis_keeps_the_contacts_and_frees_a_grasp():
+    from fgcore.nsgf.infer import roll_about_baseline, roll_free
+
+    # a grasp from below (approach +z) at mid-height reaches below the table; rolled 90 deg about its
+    # closing axis (x) it approaches horizontally from the side, still around the cylinder
+    T3 = gripper.grasp_pose(np.array([[-R_CYL, 0, 0.0]]), np.array([[0, 0, 1.0]]), np.array([[1.0, 0, 0]]), np.array([2 * R_CYL]))
+    w = np.array([2 * R_CYL])
+    cfg = InferConfig()
+    assert gripper_collisions(T3, w, FIELD.occupancy, -H_CYL / 2, cfg)[1][0]  # from below: under the table
+    R = roll_about_baseline(T3, np.radians(90.0))
+    assert np.allclose(gripper.contacts(R, w), gripper.contacts(T3, w))
+    assert np.allclose(R[0, :3, :3].T @ R[0, :3, :3], np.eye(3)) and np.isclose(np.linalg.det(R[0, :3, :3]), 1.0)
+    assert np.allclose(R[0, :3, 0], T3[0, :3, 0]) and abs(R[0, 2, 2]) < 1e-9  # same closing axis, now horizontal
+
+    def collide(T, ww):
+        o, t = gripper_collisions(T, ww, FIELD.occupancy, -H_CYL / 2, cfg)
+        return o | t
+
+    free_pose = gripper.grasp_pose(np.array([[-R_CYL, 0, 0.05]]), np.array([[0, 0, -1.0]]), np.array([[1.0, 0, 0]]), w)
+    both = np.concatenate([T3, free_pose])
+    hit = collide(both, np.repeat(w, 2))
+    out, still, used = roll_free(both, np.repeat(w, 2), hit, (30.0, 90.0), collide)
+    assert hit.tolist() == [True, False] and not still.any()
+    assert used[1] == 0 and np.array_equal(out[1], free_pose[0])  # a free grasp is left alone
+    assert used[0] == 90.0 and not collide(out[:1], w)[0]  # 30 deg still reaches under the table
+    assert np.allclose(gripper.contacts(out[:1], w), gripper.contacts(T3, w))
