@@ -176,7 +176,8 @@ def prefetch(meshes, threshold: float = 0.05, max_hulls: int = 32, processes: in
     else:
         import multiprocessing
 
-        with multiprocessing.get_context("fork").Pool(min(processes, len(todo))) as pool:
+        # spawn, not fork: CoACD's thread pool deadlocks in a child forked after it (or torch) ran
+        with multiprocessing.get_context("spawn").Pool(min(processes, len(todo))) as pool:
             pool.map(_decompose_job, todo, chunksize=1)
     return len(todo)
 
