@@ -1,6 +1,6 @@
 """Per-stage profile of ``dvc repro``: wall, CPU, peak memory and top functions of every stage.
 
-Run: ``python -m benchmarks.profile_stages [--no-force] [--warm-cache] [targets ...]``; writes
+Run: ``python -m benchmarks.profile_stages [--no-force] [--warm-cache] [-s] [targets ...]``; writes
 ``benchmarks/results/stages.json`` (``--out``) and prints a Markdown table. It runs ``dvc repro``
 (``--force`` by default, so every stage runs) in this checkout with ``FUNCGRASP_PROFILE_DIR`` set,
 so each stage's ``funcgrasp`` command records itself (``fgcore.stage_profile``: wall, CPU of the
@@ -56,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("targets", nargs="*", help="dvc repro targets (default: the whole DAG)")
     ap.add_argument("--no-force", action="store_true", help="run only the stages dvc finds changed")
+    ap.add_argument("--single-item", "-s", action="store_true", help="only the named targets, not their upstream stages")
     ap.add_argument("--warm-cache", action="store_true", help="keep the user's decomposition cache")
     ap.add_argument("--rate", type=int, default=50, help="py-spy samples per second")
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/stages.json"))
@@ -67,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.warm_cache:
         cache = tempfile.mkdtemp(prefix="fg_cache_")
         env["FUNCGRASP_CACHE"] = cache
-    cmd = ["dvc", "repro", *([] if args.no_force else ["--force"]), *args.targets]
+    cmd = ["dvc", "repro", *([] if args.no_force else ["--force"]), *(["--single-item"] if args.single_item else []), *args.targets]
     load = os.getloadavg()[0]
     print(f"running {' '.join(cmd)} (profiles in {prof_dir}, decomposition cache {cache or 'warm'})", flush=True)
     t0 = time.perf_counter()
