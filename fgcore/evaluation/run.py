@@ -66,15 +66,9 @@ def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner,
     from fgcore.dataset.objects import load_mesh
     from fgcore.artifacts import safe_name
     from fgcore.schemas import TARGETS_SCHEMA
-    from fgcore.sim.decompose import prefetch
-    from fgcore.sim.runner import runner_kind
 
     targets = read_table(require(transfer_dir / "targets.parquet", f"transfer@{category}"), TARGETS_SCHEMA).to_pylist()
     by_id = {r["object_id"]: r for r in objects.to_pylist()}
-    if runner_kind() == "local":  # the true meshes' decompositions, both cores at once (cache hits below)
-        n = prefetch([load_mesh(by_id[t["object_id"]]) for t in targets], sim_config.decomposition_threshold,
-                     sim_config.max_convex_hulls, processes=base.threads)
-        log.info("decomposed %d true meshes of %s (%d processes)", n, category, base.threads)
     rows: list[dict] = []
     for t in tqdm(targets, desc=f"evaluate {category}", unit="object"):
         vid, oid = t["view_id"], t["object_id"]

@@ -105,7 +105,7 @@ class RenderConfig:
     """views.mcap keeps the depth of the object's mask grown by this many pixels (a square
     neighbourhood) and stores 0 (no return) elsewhere; -1 keeps the whole frame. Every stage reads
     depth only under the mask (partial clouds, TSDFs), and the table's sensor noise is most of the
-    recording's bytes: 16 px gives about 8 MB for the default 870 views, the whole frame 205 MB."""
+    recording's bytes: 16 px gives 14.0 MB for the default 870 views, the whole frame 205 MB."""
     max_objects: int = 0
     """Render only the first n accepted objects per category (0 = all); for quick runs."""
     contact_sheet_views: int = 12

@@ -150,38 +150,6 @@ def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int 
     return path
 
 
-def _decompose_job(job: tuple) -> str:
-    vertices, faces, threshold, max_hulls, seed = job
-    import trimesh
-
-    return str(decomposition(trimesh.Trimesh(vertices, faces, process=False), threshold, max_hulls, seed))
-
-
-def prefetch(meshes, threshold: float = 0.05, max_hulls: int = 32, processes: int = 1, seed: int = 0) -> int:
-    """Compute the missing cached decompositions of ``meshes`` in ``processes`` forked workers
-    (CoACD runs on one core), so later ``decomposition`` calls are cache hits; returns how many
-    were computed. Each decomposition is a function of its mesh and settings alone (CoACD with a
-    fixed seed), so the cache files are those a serial run writes."""
-    todo, seen = [], set()
-    for mesh in meshes:
-        key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed)
-        path = cache_dir() / "decomp" / f"{key}.obj"
-        if key in seen or (path.is_file() and valid_parts_file(path)):
-            continue
-        seen.add(key)
-        todo.append((np.asarray(mesh.vertices), np.asarray(mesh.faces), threshold, max_hulls, seed))
-    if processes <= 1 or len(todo) <= 1:
-        for job in todo:
-            _decompose_job(job)
-    else:
-        import multiprocessing
-
-        # spawn, not fork: CoACD's thread pool deadlocks in a child forked after it (or torch) ran
-        with multiprocessing.get_context("spawn").Pool(min(processes, len(todo))) as pool:
-            pool.map(_decompose_job, todo, chunksize=1)
-    return len(todo)
-
-
 def content_path(sha256: str) -> Path:
     """Where a decomposition shipped by content lives in this machine's cache:
     ``<cache_dir>/content/<sha256>.obj`` (``materialise``)."""

@@ -196,18 +196,6 @@ def _target_views(inp: TransferInputs, category: str, targets: list[dict]) -> di
     return {v.view_id: v for v in read_views(require(inp.views_mcap, "render"), categories=[category], splits=["test"]) if v.view_id in wanted}
 
 
-def _prefetch_filter_meshes(targets: list[dict], cfg: TransferConfig, processes: int) -> None:
-    """Decompose the targets' completed meshes for the simulator filter in ``processes`` workers
-    up front (cache hits later; the same files as one at a time)."""
-    import trimesh
-
-    from fgcore.sim.decompose import prefetch
-
-    meshes = [trimesh.load(Path(r["mesh_path"]), force="mesh", process=False) for r in targets if r["status"] == "ok"]
-    n = prefetch(meshes, cfg.filter_decomposition_threshold, cfg.filter_max_hulls, processes=processes)
-    log.info("decomposed %d completed meshes for the filter (%d processes)", n, processes)
-
-
 def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: str, inp: TransferInputs, out_dir: Path) -> dict:
     """Transfer to every chosen target of ``category`` and write ``out_dir`` atomically -> metrics.
 
@@ -218,7 +206,6 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
 
     from fgcore.primitives.segnet import load_segnet
     from fgcore.sim import make_runner
-    from fgcore.sim.runner import runner_kind
     from fgcore.transfer.fanout import map_targets
 
     torch.set_num_threads(base.threads)
@@ -227,8 +214,6 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
     runner = make_runner(base.threads)
     source = _load_source(inp, cfg, seg, make_rng(base, "transfer", category, "source"), sim_config)
     views = _target_views(inp, category, targets)
-    if cfg.sim_filter and runner_kind() == "local":  # the filter's decompositions, both cores at once
-        _prefetch_filter_meshes(targets, cfg, base.threads)
     shared = TransferShared(base, cfg, sim_config, category, source, seg)
     outcomes = map_targets(compute_target, shared, target_jobs(targets, views), runner, base.threads)  # lazy: computed as written
     return _write_transfer(out_dir, category, targets, outcomes, source)

@@ -217,17 +217,3 @@ def test_corrupt_cached_decomposition_is_rebuilt(tmp_path, monkeypatch):
     small = simplified(path, 0.0005)
     small.write_bytes(b"v nan nan nan\n")
     assert valid_parts_file(simplified(path, 0.0005))
-
-
-def test_prefetch_in_workers_writes_the_files_a_serial_run_writes(tmp_path, monkeypatch):
-    from fgcore.sim.decompose import decomposition, prefetch
-
-    cup = trimesh.creation.annulus(r_min=0.02, r_max=0.026, height=0.05)
-    meshes = [cup, trimesh.creation.box([0.02, 0.03, 0.04]), cup]  # a duplicate is decomposed once
-    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "serial"))
-    serial = {p.name: p.read_bytes() for p in (decomposition(m, 0.1, 8) for m in meshes)}
-    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "pool"))
-    assert prefetch(meshes, 0.1, 8, processes=2) == 2
-    assert prefetch(meshes, 0.1, 8, processes=2) == 0  # all cached now
-    pooled = {p.name: p.read_bytes() for p in (tmp_path / "pool" / "decomp").glob("*.obj")}
-    assert pooled == serial
