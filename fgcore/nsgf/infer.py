@@ -205,6 +205,21 @@ def _padded_bounds(mesh: trimesh.Trimesh, pad: float = 0.01) -> np.ndarray:
     return np.asarray(mesh.bounds, np.float64) + np.array([[-pad], [pad]])
 
 
+def _collision_check(T, width, occupancy_fn, table, cfg: InferConfig, bounds, surface):
+    """``gripper_collisions`` of (N, 4, 4) poses, then the roll search of ``cfg.collision_rolls_deg``
+    -> (poses with freed grasps rolled, (N,) hit object, (N,) hit table, number rolled)."""
+    hit_obj, hit_tab = gripper_collisions(T, width, occupancy_fn, table, cfg, bounds=bounds, surface=surface)
+    if not cfg.collision_rolls_deg or not (hit_obj | hit_tab).any():
+        return T, hit_obj, hit_tab, 0
+
+    def collide(T_sub, w_sub):
+        o, t = gripper_collisions(T_sub, w_sub, occupancy_fn, table, cfg, bounds=bounds, surface=surface)
+        return o | t
+
+    T, still, used = roll_free(T, width, hit_obj | hit_tab, cfg.collision_rolls_deg, collide)
+    return T, hit_obj & still, hit_tab & still, int((used != 0).sum())
+
+
 def infer_grasps(
     model: NSGF,
     mesh: trimesh.Trimesh,
@@ -247,16 +262,7 @@ def infer_grasps(
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
     surface = sample_surface(mesh, cfg.surface_points, rng)[0] if cfg.surface_points else None
     wf = w.numpy()[f].astype(np.float64)
-    bounds = _padded_bounds(mesh)
-    hit_obj, hit_tab = gripper_collisions(T, wf, occupancy_fn, table, cfg, bounds=bounds, surface=surface)
-    n_rolled = 0
-    if cfg.collision_rolls_deg and (hit_obj | hit_tab).any():
-        def collide(T_sub, w_sub):
-            o, t = gripper_collisions(T_sub, w_sub, occupancy_fn, table, cfg, bounds=bounds, surface=surface)
-            return o | t
-        T, still, used = roll_free(T, wf, hit_obj | hit_tab, cfg.collision_rolls_deg, collide)
-        n_rolled = int((used != 0).sum())
-        hit_obj, hit_tab = hit_obj & still, hit_tab & still
+    T, hit_obj, hit_tab, n_rolled = _collision_check(T, wf, occupancy_fn, table, cfg, _padded_bounds(mesh), surface)
     ok = ~(hit_obj | hit_tab)
     off_cone = np.zeros(len(T), dtype=bool)
     if cfg.contact_cone_deg < 90 and ok.any():

@@ -49,6 +49,17 @@ def depth_near_mask(depth: np.ndarray, mask: np.ndarray, margin_px: int) -> np.n
     return np.where(keep, depth, np.zeros((), depth.dtype))
 
 
+def _view_metadata(view: View, t: int) -> dict[str, str]:
+    """The ``funcgrasp.view`` record of a view logged at ``t`` ns: ids and exact pose copies."""
+    meta = {"view_id": view.view_id, "log_time_ns": str(t), "T_world_cam": _pose_text(view.T_world_cam)}
+    if view.T_world_obj is not None:
+        meta["T_world_obj"] = _pose_text(view.T_world_obj)
+    for key in ("object_id", "category", "split"):
+        if getattr(view, key) is not None:
+            meta[key] = getattr(view, key)
+    return meta
+
+
 def _pose_text(T: np.ndarray) -> str:
     """(4, 4) -> JSON list of 16 floats written with repr (float64 round-trips exactly)."""
     return "[" + ", ".join(repr(float(x)) for x in np.asarray(T, dtype=np.float64).reshape(-1)) + "]"
@@ -126,13 +137,7 @@ def write_views(
             depth = view.depth if depth_margin_px < 0 or view.mask is None else depth_near_mask(view.depth, view.mask, depth_margin_px)
             data, step = encode_depth(depth, depth_encoding)
             out.write(f"{topic_prefix}/depth", RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding=depth_encoding, step=step, data=data), t)
-            meta = {"view_id": view.view_id, "log_time_ns": str(t), "T_world_cam": _pose_text(view.T_world_cam)}
-            if view.T_world_obj is not None:
-                meta["T_world_obj"] = _pose_text(view.T_world_obj)
-            for key in ("object_id", "category", "split"):
-                if getattr(view, key) is not None:
-                    meta[key] = getattr(view, key)
-            out.metadata(VIEW_METADATA, meta)
+            out.metadata(VIEW_METADATA, _view_metadata(view, t))
             n += 1
         out.finish()
     return n
