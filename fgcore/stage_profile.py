@@ -32,9 +32,8 @@ def stage_name(argv: list[str]) -> str:
     if not argv:
         return "funcgrasp"
     name = argv[0]
-    for flag in ("--category",):
-        if flag in argv[1:-1]:
-            name += "@" + argv[argv.index(flag) + 1]
+    if "--category" in argv[1:-1]:
+        name += "@" + argv[argv.index("--category") + 1]
     return re.sub(r"[^A-Za-z0-9_@.-]", "_", name)
 
 

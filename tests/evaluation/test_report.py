@@ -54,6 +54,6 @@ def test_report_says_whether_the_average_intervals_are_apart():
     assert lo <= s["funcgrasp"]["executed"]["avg"]["omni"] <= hi
     md = markdown_table(s, "executed", ("mug", "bowl"), "t")
     assert "above, intervals apart" in md and "Antipodal sampler" in md
-    same = summarize(table([r | {"method": "antipodal_cloud"} for r in recs if r["method"] == "funcgrasp"] + recs[:0]
-                           + [r for r in recs if r["method"] == "funcgrasp"]), ("mug", "bowl"))
+    ours = [r for r in recs if r["method"] == "funcgrasp"]
+    same = summarize(table(ours + [r | {"method": "antipodal_cloud"} for r in ours]), ("mug", "bowl"))  # identical verdicts
     assert "intervals overlap" in markdown_table(same, "executed", ("mug", "bowl"), "t")
