@@ -271,6 +271,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   width_from_completion: true   # false = ablation A1 (coarse width)
   verify_top: 10            # the 10 best-ranked grasps simulated on the completed mesh; those that hold go first (0 = rank by confidence only)
   max_contact_shift: 0.02
+  reseat_rolls_deg: []      # moved grasps whose hand starts in the object are retried rolled about their closing axis ([] = as moved, the paper; measured worse, docs/nsgf.md)
   filter_decomposition_threshold: 0.2   # CoACD threshold of the completed mesh in the filter (coarser: a new mesh each target)
   filter_max_hulls: 8
   filter_open_start: true   # filter trials start fully open (as the labels and evaluate)

@@ -38,7 +38,7 @@ from fgcore.config import check
 from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table
 from fgcore.nsgf.fit import FitConfig, fit_nsgf
-from fgcore.nsgf.infer import InferConfig, infer_grasps, sample_surface
+from fgcore.nsgf.infer import InferConfig, infer_grasps, roll_free, sample_surface
 from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
@@ -80,6 +80,11 @@ class TransferConfig:
     ranking by confidence alone; needs ``sim_filter``)."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
+    reseat_rolls_deg: tuple[float, ...] = ()
+    """A moved grasp whose hand starts inside the filter's object (``fgcore.sim.start_free``, the
+    trial's own start test) is tried again rolled about its closing axis by these angles (deg, in
+    order, each from the moved pose; the contacts stay put) and goes to the filter at the first
+    roll that starts free; () = filter the moved poses as they are (the paper)."""
     fit: FitConfig = field(default_factory=lambda: FitConfig(iterations=40, balance_validity=True))
     """Fine-tuning (paper: 40 iterations, 2k points, Adam). Class-balanced validity BCE by default:
     with few survivors among many rejected grasps (the predict demo mug: 5 of 253) the plain BCE
@@ -101,6 +106,8 @@ class TransferConfig:
         check(self.verify_top >= 0, "verify_top", "must be >= 0")
         check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
         check(self.filter_max_hulls >= 1, "filter_max_hulls", "must be >= 1")
+        check(all(-180 < r < 180 and r != 0 for r in self.reseat_rolls_deg), "reseat_rolls_deg",
+              "angles must be in (-180, 180) and non-zero")
 
 
 @dataclass
@@ -200,6 +207,25 @@ def _move_source_grasps(source: Source, centres_tgt: np.ndarray, closest, exits,
     return chosen, moved
 
 
+def _reseat(mesh, moved, cfg: TransferConfig, filter_config):
+    """Roll the moved grasps whose hand starts in collision with the filter's object by
+    ``cfg.reseat_rolls_deg`` (``nsgf.infer.roll_free`` with ``sim.start_free`` as the test)
+    -> (moved with the freed poses rolled, how many were rolled)."""
+    from fgcore.sim import GraspSimulator, object_spec, start_free
+
+    if not cfg.reseat_rolls_deg or not cfg.sim_filter or not len(moved.T):
+        return moved, 0
+    sim = GraspSimulator(object_spec(mesh, filter_config), filter_config)
+    try:
+        def collide(T_sub, w_sub):
+            return ~start_free(mesh, T_sub, None if cfg.filter_open_start else w_sub, filter_config, simulator=sim)
+
+        T, _, used = roll_free(moved.T, moved.width, collide(moved.T, moved.width), cfg.reseat_rolls_deg, collide)
+    finally:
+        sim.close()
+    return dataclasses.replace(moved, T=T), int((used != 0).sum())
+
+
 def _sim_filter(mesh, moved, cfg: TransferConfig, filter_config, runner, progress: bool) -> tuple[list, np.ndarray]:
     """(trial results, (K,) bool survivors) of the moved grasps on the completed mesh; all survive
     without ``cfg.sim_filter``."""
@@ -285,9 +311,11 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
 
     t = time.perf_counter()
     filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls)
+    moved, n_reseated = _reseat(mesh, moved, cfg, filter_config)
     results, ok = _sim_filter(mesh, moved, cfg, filter_config, runner, progress)
     times["s_sim_filter"] = time.perf_counter() - t
     stats = _transfer_stats(source, chosen, moved, ok, results, centres_tgt)
+    stats["n_reseated"] = n_reseated
 
     t = time.perf_counter()
     f, o, c = field_fns(shape_field)

@@ -96,6 +96,28 @@ def test_verify_top_puts_grasps_that_hold_first():
     assert out.column("rank").to_pylist() == list(range(5)) and out.column("grasp_id").to_pylist() == list(range(5))
 
 
+def test_reseat_rolls_a_side_grasp_of_a_long_wall_to_a_free_top_grasp():
+    """A grasp across a 5 mm wall, approaching along the wall: the hand starts inside it. Rolled by
+    90 deg about the closing axis it comes from above or below, starts free, and its contacts stay."""
+    from fgcore.sim import start_free
+    from fgcore.transfer.pipeline import _reseat
+    from fgcore.transfer.primitive_transfer import TransferResult
+
+    wall = trimesh.creation.box([0.005, 0.30, 0.04])
+    T = gripper.grasp_pose(np.array([[-0.0025, 0.0, 0.0]]), np.array([[0, 1.0, 0]]), np.array([[1.0, 0, 0]]), np.array([0.005]))
+    moved = TransferResult(T, np.array([0.005]), np.zeros(1, int), np.zeros(1, int), np.zeros(1), {})
+    sim = SimConfig(decomposition_threshold=0.2, max_convex_hulls=2)
+    assert not start_free(wall, T, None, sim)[0]
+    same, n = _reseat(wall, moved, TransferConfig(), sim)  # reseat_rolls_deg () = off
+    assert n == 0 and same is moved
+    out, n = _reseat(wall, moved, TransferConfig(reseat_rolls_deg=(30, 90)), sim)
+    assert n == 1 and start_free(wall, out.T, None, sim)[0]
+    assert abs(abs(out.T[0, 2, 2]) - 1.0) < 1e-9  # approach along z now
+    np.testing.assert_allclose(gripper.contacts(out.T, out.width), gripper.contacts(T, moved.width), atol=1e-12)
+    blocked, n = _reseat(wall, moved, TransferConfig(reseat_rolls_deg=(10,)), sim)  # 10 deg still hits the wall
+    assert n == 0 and np.array_equal(blocked.T, T)
+
+
 def _targets_outputs(outcomes) -> list:
     """What the transfer stage writes of each outcome: the two grasp tables and the target NSGF."""
     return [(o.error, o.result.funcgrasp, o.result.fixed_transfer, {k: v.clone() for k, v in o.result.model_state.items()}) for o in outcomes]
