@@ -10,6 +10,8 @@ stages:
       - fgcore/categories.py
       - fgcore/config.py
       - fgcore/errors.py
+      - fgcore/geometry/__init__.py
+      - fgcore/geometry/sampling.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - stages/augment.py
@@ -62,6 +64,8 @@ stages:
       - fgcore/dataset/canonical.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/geometry/__init__.py
+      - fgcore/geometry/sampling.py
       - fgcore/grasps.py
       - fgcore/gripper.py
       - fgcore/schemas.py
@@ -211,6 +215,8 @@ stages:
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/geometry/__init__.py
+      - fgcore/geometry/sampling.py
       - fgcore/schemas.py
       - stages/fit_primitives.py
     params:
@@ -235,6 +241,8 @@ stages:
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/geometry/__init__.py
+      - fgcore/geometry/sampling.py
       - fgcore/schemas.py
       - stages/train_segmentation.py
     params:

@@ -37,7 +37,8 @@ def bench(threads: int, repeats: int, fit_iterations: int) -> dict:
     from fgcore import gripper
     from fgcore.nsgf.fields import GridField
     from fgcore.nsgf.fit import FitConfig, fit_nsgf
-    from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps, sample_surface
+    from fgcore.geometry.sampling import sample_surface
+    from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps
     from fgcore.nsgf.model import NSGFConfig, build_model, run_field
     from fgcore.nsgf.targets import TargetConfig, build_targets, object_scale
     from fgcore.nsgf.width import refine_width
@@ -47,7 +48,7 @@ def bench(threads: int, repeats: int, fit_iterations: int) -> dict:
     field = GridField.from_mesh(mesh, 64)
     model = build_model(NSGFConfig(), 0).eval()
     scale = object_scale(mesh)
-    pts, nrm = sample_surface(mesh, 5000, np.random.default_rng(0))
+    pts, nrm = sample_surface(mesh, 5000, np.random.default_rng(0), np.float32)
     p, n = torch.as_tensor(pts), torch.as_tensor(nrm)
     feats = field.features(p)
     out = {}
@@ -57,7 +58,7 @@ def bench(threads: int, repeats: int, fit_iterations: int) -> dict:
             run_field(model, p, feats, scale, normals=n)
 
     def sample_features_forward():
-        q, m = sample_surface(mesh, 5000, np.random.default_rng(1))
+        q, m = sample_surface(mesh, 5000, np.random.default_rng(1), np.float32)
         q, m = torch.as_tensor(q), torch.as_tensor(m)
         with torch.no_grad():
             run_field(model, q, field.features(q), scale, normals=m)

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.geometry.sampling import sample_surface
+
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "primitives.json"
 
@@ -52,8 +54,8 @@ def _test_points(category: str, n: int, seed: int) -> tuple[np.ndarray, str]:
         import trimesh
 
         mesh, name = trimesh.creation.cylinder(radius=0.04, height=0.1), "cylinder"
-    pts, _ = __import__("trimesh").sample.sample_surface(mesh, n, seed=seed)
-    return np.asarray(pts, dtype=np.float64), name
+    pts, _ = sample_surface(mesh, n, seed)
+    return pts, name
 
 
 def bench_centres(category: str, repeats: int, threads: int, model_path: str = "") -> dict:
@@ -123,8 +125,8 @@ def bench_steps(category: str, threads: int) -> dict:
     t, c = time.perf_counter(), time.process_time()
     M.fit_latents(dec, test, replace(fit, test_iterations=k), 0)
     out["test_fit_step"] = {"wall_s": (time.perf_counter() - t) / k, "cpu_s": (time.process_time() - c) / k, "test_shapes": n_test}
-    pts, _ = trimesh.sample.sample_surface(mesh, 4096, seed=0)
-    clouds = [LabelledCloud("c", np.asarray(pts, np.float32), np.random.default_rng(0).integers(0, 256, 4096))]
+    pts, _ = sample_surface(mesh, 4096, 0, np.float32)
+    clouds = [LabelledCloud("c", pts, np.random.default_rng(0).integers(0, 256, 4096))]
     spec = SegNetSpec(width=seg.width, k=seg.k, n_points=seg.n_points, bandwidth=seg.bandwidth)
     k = 5
     t, c = time.perf_counter(), time.process_time()

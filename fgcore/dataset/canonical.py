@@ -12,6 +12,7 @@ import numpy as np
 import trimesh
 
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.sampling import sample_surface
 from fgcore.transforms import apply, make_transform
 
 _AXES = {"x": 0, "y": 1, "z": 2}
@@ -130,7 +131,7 @@ def symmetry_axis(mesh: trimesh.Trimesh, n: int = 20000) -> tuple[int, np.ndarra
     """The source axis index (0, 1, 2) about which the mesh's silhouette is most rotationally
     uniform (median absolute deviation of the largest radius over 36 angular bins, relative to
     its median), and the (n, 3) surface samples used."""
-    pts, _ = trimesh.sample.sample_surface(mesh, n, seed=0)
+    pts, _ = sample_surface(mesh, n, 0)
     scores = {}
     for i in range(3):
         q = pts[:, [j for j in range(3) if j != i]]

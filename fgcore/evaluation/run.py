@@ -18,11 +18,15 @@ import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
-from fgcore.artifacts import atomic_dir, fixed_list_to_numpy, read_table, require, write_json, write_table
+from fgcore.artifacts import atomic_dir, fixed_list_to_numpy, read_table, require, safe_name, write_json, write_table
 from fgcore.config import BaseConfig, check, rng as make_rng
+from fgcore.dataset.objects import load_mesh, read_objects
 from fgcore.evaluation.protocol import EVAL_SCHEMA, executed_poses, score, scoring_sample, table_collisions
 from fgcore.evaluation.report import markdown_table, summarize
 from fgcore.grasps import poses_and_widths, read_grasps
+from fgcore.schemas import TARGETS_SCHEMA
+from fgcore.sim import make_runner
+from fgcore.views import read_view_index
 
 log = logging.getLogger(__name__)
 
@@ -63,10 +67,6 @@ def _view_poses(views_index: pa.Table) -> dict[str, tuple[np.ndarray, np.ndarray
 def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner, category: str, transfer_dir: Path,
                       objects: pa.Table, poses: dict) -> list[dict]:
     """Rows of ``evaluation/v1`` for every target, method and mode of one category."""
-    from fgcore.dataset.objects import load_mesh
-    from fgcore.artifacts import safe_name
-    from fgcore.schemas import TARGETS_SCHEMA
-
     targets = read_table(require(transfer_dir / "targets.parquet", f"transfer@{category}"), TARGETS_SCHEMA).to_pylist()
     by_id = {r["object_id"]: r for r in objects.to_pylist()}
     rows: list[dict] = []
@@ -104,10 +104,6 @@ def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner,
 
 def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: Path, out_dir: Path) -> dict:
     """Score all categories and write ``out_dir`` atomically -> the metrics dict."""
-    from fgcore.dataset.objects import read_objects
-    from fgcore.sim import make_runner
-    from fgcore.views import read_view_index
-
     objects = read_objects(require(artifacts / "augment" / "objects.parquet", "augment"))
     poses = _view_poses(read_view_index(require(artifacts / "render" / "views.parquet", "render")))
     runner = make_runner(base.threads)

@@ -32,6 +32,7 @@ from torch import nn
 
 from fgcore import transforms as tf
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.sampling import sample_surface
 from fgcore.geometry.tsdf import voxel_centres
 
 log = logging.getLogger(__name__)
@@ -139,11 +140,9 @@ def object_points(mesh, scale: float, rng: np.random.Generator, n_near: int = 60
     them ``sigma``, half ``4 sigma``, normalised units), then uniform points in the cube; and
     (n_near + n_uniform,) uint8 exact inside labels, open3d ray-parity occupancy).
     """
-    import trimesh
-
     from fgcore.geometry.metrics import occupancy_of_mesh
 
-    surf, _ = trimesh.sample.sample_surface(mesh, n_near, seed=int(rng.integers(2**31)))
+    surf, _ = sample_surface(mesh, n_near, int(rng.integers(2**31)))
     sig = np.where(np.arange(n_near) < n_near // 2, sigma, 4 * sigma)[:, None]
     near = surf / scale + rng.normal(size=(n_near, 3)) * sig
     pts = np.concatenate([near, rng.uniform(-0.5, 0.5, (n_uniform, 3))]).astype(np.float32)

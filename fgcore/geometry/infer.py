@@ -23,15 +23,19 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import torch
+from tqdm import tqdm
 
 from fgcore import transforms as tf
-from fgcore.artifacts import write_json, write_table
+from fgcore.artifacts import atomic_path, read_table, write_json, write_table
+from fgcore.config import stage_seed
 from fgcore.errors import FuncGraspError
-from fgcore.geometry import metrics as gm
+from fgcore.geometry import data as gdata, metrics as gm
 from fgcore.geometry.config import InferGeometryConfig
 from fgcore.geometry.field import ShapeField, write_npz
-from fgcore.geometry.pose import BadViewError, is_symmetric, pose_errors
+from fgcore.geometry.pose import BadViewError, PoseErrors, is_symmetric, pose_errors
+from fgcore.geometry.train import load_completion_model, load_pose_model
 from fgcore.geometry.tsdf import tsdf_volume
+from fgcore.viz.scene import SceneWriter
 from fgcore.artifacts import safe_name  # noqa: F401 (re-exported)
 from fgcore.schemas import GEOMETRY_SCHEMA  # noqa: F401 (re-exported)
 
@@ -139,8 +143,6 @@ def _write_view_files(out_dir: Path, view, field: ShapeField, mesh, conf: np.nda
 
     conf : (V,) confidence at the mesh vertices; T_true (4, 4) / s_true: NaN in the npz when unknown.
     """
-    from fgcore.artifacts import atomic_path
-
     name = safe_name(view.view_id)
     mesh_path, field_path = out_dir / "meshes" / f"{name}.ply", out_dir / "fields" / f"{name}.npz"
     with atomic_path(mesh_path) as tmp:
@@ -193,8 +195,6 @@ def _summarize(rows: list[dict], failures: dict, oracle: list) -> dict:
     posed = [r for r in rows if r["rot_err_deg"] is not None]  # pose estimated, completion may have failed
     pose = {}
     if posed:
-        from fgcore.geometry.pose import PoseErrors
-
         pose = PoseErrors(np.array([r["rot_err_deg"] for r in posed]), np.array([r["trans_err_cm"] for r in posed]),
                           np.array([r["scale_err_pct"] for r in posed]), np.array([r["up_err_deg"] for r in posed])).summary()
     metrics = {"n_views": len(rows), "n_ok": len(ok), "n_failed": len(rows) - len(ok), "failures": failures,
@@ -215,10 +215,6 @@ def run_infer_geometry(views: list, true_meshes: dict, pose_model, completion_mo
     ``true_meshes``: {object_id: canonical mesh} for the metrics (views of other objects get none).
     ``rel_root``: paths in the table are relative to it (the repo root) when given.
     """
-    from tqdm import tqdm
-
-    from fgcore.viz.scene import SceneWriter
-
     torch.set_grad_enabled(True)
     (out_dir / "meshes").mkdir(parents=True, exist_ok=True)
     (out_dir / "fields").mkdir(parents=True, exist_ok=True)
@@ -258,10 +254,6 @@ def run_stage(base, cfg: InferGeometryConfig, comp_cfg, category: str, objects_p
     """The infer_geometry stage: test-split views of ``category`` from the render stage (or, when it
     has none, views rendered here of the test objects, as in training), trained models, artifacts
     written into ``tmp_dir`` with table paths pointing at ``final_dir`` (the folder after the rename)."""
-    from fgcore.config import stage_seed
-    from fgcore.geometry import data as gdata
-    from fgcore.geometry.train import load_completion_model, load_pose_model
-
     torch.set_num_threads(base.threads)
     pose_model, pose_blob = load_pose_model(pose_path)
     comp_model, comp_blob = load_completion_model(comp_path)
@@ -281,8 +273,6 @@ def run_stage(base, cfg: InferGeometryConfig, comp_cfg, category: str, objects_p
 
 def _relocate(tmp_dir: Path, final_dir: Path) -> None:
     """Rewrite geometry.parquet's mesh/field paths from ``tmp_dir`` to ``final_dir`` (relative, posix)."""
-    from fgcore.artifacts import read_table
-
     t = read_table(tmp_dir / "geometry.parquet", GEOMETRY_SCHEMA)
     cols = {}
     for name in ("mesh_path", "field_path"):

@@ -21,12 +21,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from fgcore import transforms as tf
-
-
-def sample_surface(mesh: trimesh.Trimesh, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) points and (n, 3) unit normals sampled uniformly on ``mesh`` (seeded)."""
-    pts, fidx = trimesh.sample.sample_surface(mesh, n, seed=seed)
-    return np.asarray(pts), np.asarray(mesh.face_normals[fidx])
+from fgcore.geometry.sampling import sample_surface
 
 
 def surface_metrics(pred: trimesh.Trimesh, true: trimesh.Trimesh, scale: float, n: int = 10000,

@@ -59,8 +59,9 @@ class PoseNet(nn.Module):
         return self.head(torch.cat([feat, ray], dim=1))
 
 
-def normalise_cloud(cloud: np.ndarray, n_points: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
-    """(M, 3) camera points -> ((n_points, 3) float32 centred / r, centroid (3,), radius r (m)).
+def pose_net_input(cloud: np.ndarray, n_points: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, float]:
+    """The pose network's input: (M, 3) camera points -> ((n_points, 3) float32 centred / r,
+    centroid (3,), radius r (m)); not the bbox normaliser of ``primitives.segnet.normalise_cloud``.
 
     Points are drawn with replacement only when M < n_points.
     """
@@ -161,7 +162,7 @@ def check_cloud(cloud: np.ndarray, min_points: int, name: str) -> np.ndarray:
 @torch.no_grad()
 def estimate_pose(model: PoseNet, cloud: np.ndarray, n_points: int = 256, seed: int = 0) -> tuple[np.ndarray, float]:
     """One cloud (N, 3) camera frame -> (T_cam_obj (4, 4) rigid, s (m)); deterministic for a seed."""
-    pts, c, r = normalise_cloud(cloud, n_points, np.random.default_rng(seed))
+    pts, c, r = pose_net_input(cloud, n_points, np.random.default_rng(seed))
     ray = c / np.linalg.norm(c)
     out = model(torch.from_numpy(pts)[None], torch.tensor(ray, dtype=torch.float32)[None])
     R, t, s = decode(out.double(), torch.tensor(c)[None], torch.tensor([r], dtype=torch.float64))
@@ -192,7 +193,7 @@ def make_batch(samples: list[dict], idx: np.ndarray, n_points: int, rng: np.rand
         cloud = smp["cloud"] @ q.T
         if jitter > 0:
             cloud = cloud + rng.normal(0, jitter, cloud.shape)
-        p, c, r = normalise_cloud(cloud, n_points, rng)
+        p, c, r = pose_net_input(cloud, n_points, rng)
         pts.append(p), cs.append(c), rs.append(r)
         Rs.append(q @ smp["T_cam_obj"][:3, :3]), ts.append(q @ smp["T_cam_obj"][:3, 3]), ss.append(smp["scale"])
     c = np.stack(cs)

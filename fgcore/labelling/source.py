@@ -18,16 +18,26 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from fgcore import gripper
+from fgcore.acronym import load_acronym_mesh, read_acronym, write_acronym_h5
+from fgcore.artifacts import atomic_dir, write_json
 from fgcore.config import BaseConfig, check, rng
+from fgcore.dataset.canonical import canonicalize_as
+from fgcore.dataset.objects import accepted, load_mesh, read_objects
 from fgcore.errors import FuncGraspError
-from fgcore.labelling.antipodal import AntipodalConfig
+from fgcore.grasps import make_grasps_table, write_grasps
+from fgcore.labelling.antipodal import AntipodalConfig, label_mesh
+from fgcore.labelling.width import contact_widths
+from fgcore.sim import make_runner, run_trials
 from fgcore.sim.config import SimConfig
+from fgcore.viz.scene import SceneWriter
+from fgcore.viz.wire import success_colors
 
 log = logging.getLogger(__name__)
 
@@ -79,10 +89,6 @@ class SourceLabels:
 
 
 def _procedural(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, sim: SimConfig, objects: Path) -> SourceLabels:
-    from fgcore.dataset.objects import accepted, load_mesh, read_objects
-    from fgcore.labelling.antipodal import label_mesh
-    from fgcore.sim import make_runner
-
     table = read_objects(objects)
     rows = accepted(table, category, split="train")
     if not rows:
@@ -96,11 +102,6 @@ def _procedural(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, sim:
 
 
 def _acronym(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, sim: SimConfig) -> SourceLabels:
-    from fgcore.acronym import load_acronym_mesh, read_acronym
-    from fgcore.dataset.canonical import canonicalize_as
-    from fgcore.labelling.width import contact_widths
-    from fgcore.sim import make_runner, run_trials
-
     spec = base.category(category)
     if not spec.acronym_source:
         raise FuncGraspError(f"categories.{category}.acronym_source: no ACRONYM source file for category {category!r}")
@@ -132,14 +133,7 @@ def annotate_source(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, 
 
 def write_source(labels: SourceLabels, category: str, out_dir: str | Path, cfg: AnnotateSourceConfig, sim: SimConfig) -> Path:
     """Write the stage's artifacts for one category into ``out_dir`` (replaced atomically)."""
-    from collections import Counter
-
-    from fgcore.acronym import write_acronym_h5
-    from fgcore.artifacts import atomic_dir, write_json
-    from fgcore.grasps import make_grasps_table, write_grasps
-    from fgcore.viz.plots import save_mesh_grasps
-    from fgcore.viz.scene import SceneWriter
-    from fgcore.viz.wire import success_colors
+    from fgcore.viz.plots import save_mesh_grasps  # deferred: it imports matplotlib
 
     L = labels
     n = len(L.T_obj_gripper)

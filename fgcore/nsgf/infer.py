@@ -21,6 +21,7 @@ import trimesh
 
 from fgcore import gripper
 from fgcore.config import check
+from fgcore.geometry.sampling import sample_surface
 from fgcore.grasps import make_grasps_table
 from fgcore.nsgf.model import NSGF, run_field
 from fgcore.nsgf.surface import closest_fn, contact_angles
@@ -79,13 +80,6 @@ class InferConfig:
         check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
         check(all(-180 < r < 180 and r != 0 for r in self.collision_rolls_deg), "collision_rolls_deg",
               "angles must be non-zero and within (-180, 180) degrees")
-
-
-def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) uniform surface points and their (n, 3) outward face normals (seeded)."""
-    check_mesh(mesh)
-    pts, face = trimesh.sample.sample_surface(mesh, n, seed=rng)
-    return np.asarray(pts, np.float32), np.asarray(mesh.face_normals[face], np.float32)
 
 
 def as_table_plane(table) -> np.ndarray | None:
@@ -245,7 +239,8 @@ def infer_grasps(
     t0 = time.perf_counter()
     scale = object_scale(mesh) if scale is None else float(scale)
     table = float(mesh.bounds[0, 2]) if table is None else table
-    pts, nrm = sample_surface(mesh, cfg.n_points, rng)
+    check_mesh(mesh)
+    pts, nrm = sample_surface(mesh, cfg.n_points, rng, np.float32)
     p, n = torch.as_tensor(pts), torch.as_tensor(nrm)
     with torch.no_grad():
         out = run_field(model, p, feature_fn(p), scale, normals=n)
@@ -260,7 +255,7 @@ def infer_grasps(
     kp, ka, kb = p[keep].numpy(), out.approach[keep].numpy(), out.baseline[keep].numpy()
     f = found.numpy()
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
-    surface = sample_surface(mesh, cfg.surface_points, rng)[0] if cfg.surface_points else None
+    surface = sample_surface(mesh, cfg.surface_points, rng, np.float32)[0] if cfg.surface_points else None
     wf = w.numpy()[f].astype(np.float64)
     T, hit_obj, hit_tab, n_rolled = _collision_check(T, wf, occupancy_fn, table, cfg, _padded_bounds(mesh), surface)
     ok = ~(hit_obj | hit_tab)

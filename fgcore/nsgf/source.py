@@ -15,19 +15,32 @@ from __future__ import annotations
 
 import logging
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 import pyarrow as pa
+import torch
+from sklearn.metrics import roc_auc_score
 
-from fgcore.config import BaseConfig, check, stage_seed
+from fgcore.artifacts import atomic_dir, require, write_json
+from fgcore.config import BaseConfig, check, rng as make_rng, stage_seed
+from fgcore.dataset.objects import load_mesh
 from fgcore.errors import FuncGraspError
-from fgcore.nsgf.fit import FitConfig
-from fgcore.nsgf.infer import InferConfig
-from fgcore.nsgf.model import NSGFConfig
-from fgcore.nsgf.targets import TargetConfig
+from fgcore.geometry.field import ShapeField
+from fgcore.geometry.sampling import sample_surface
+from fgcore.geometry.train import load_completion_model
+from fgcore.grasps import keep_ranked, poses_and_widths, read_grasps, write_grasps
+from fgcore.nsgf.fields import mesh_shape_field
+from fgcore.nsgf.fit import FitConfig, evaluate_nsgf, fit_nsgf
+from fgcore.nsgf.infer import InferConfig, infer_grasps
+from fgcore.nsgf.model import NSGFConfig, build_model, run_field, save_nsgf
+from fgcore.nsgf.targets import TargetConfig, build_targets, check_labels, contact_records, label_points
+from fgcore.sim import make_runner, run_trials, start_free
+from fgcore.viz.scene import SceneWriter
+from fgcore.viz.wire import success_colors
 
 log = logging.getLogger(__name__)
 
@@ -106,8 +119,6 @@ class SourceFit:
 
 def load_labels(grasps_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
     """(T (N,4,4), width (N,), success (N,) bool, object_id) from a grasps/v1 file; null verdicts are an error."""
-    from fgcore.grasps import poses_and_widths, read_grasps
-
     table = read_grasps(grasps_path)
     T, w = poses_and_widths(table)
     s = table.column("success").to_pylist()
@@ -137,11 +148,6 @@ def _fit_on_labels(mesh, T, width, success, held, geometry_field, cfg: FitSource
     Returns (targets with the field's features, model, history, ``time.perf_counter()`` after the
     targets and after the fit).
     """
-    from fgcore.config import rng as make_rng
-    from fgcore.nsgf.fit import fit_nsgf
-    from fgcore.nsgf.model import build_model
-    from fgcore.nsgf.targets import build_targets
-
     train = ~held
     if not success[train].any():
         raise FuncGraspError("source labels: no successful grasp left for fitting after the hold-out split")
@@ -180,9 +186,6 @@ def _fit_metrics(metrics: dict, model, targets, records, held, geometry_field, c
                  category: str) -> None:
     """Add the angle metrics on (a seeded subset of 5,000) training points and, when any label
     contact is held out, on the held-out contacts (labelled with the full set) and per grasp."""
-    from fgcore.nsgf.fit import evaluate_nsgf
-    from fgcore.nsgf.targets import label_points
-
     hold = records.subset(held[records.grasp])
     sub = np.random.default_rng(stage_seed(base, "fit_source", category, "trainsub")).permutation(len(targets))[:5000]
     metrics.update(_angle_metrics("train", evaluate_nsgf(model, targets.subset(np.sort(sub)), geometry_field.occupancy)))
@@ -196,9 +199,6 @@ def _infer_source(metrics: dict, model, mesh, geometry_field, cfg: FitSourceConf
                   object_id, free_fn) -> pa.Table:
     """Dense inference on the source (grasps/v1 table, metric canonical frame), start-filtered
     with ``free_fn`` when given; adds the ``infer_*`` metrics."""
-    from fgcore.config import rng as make_rng
-    from fgcore.nsgf.infer import infer_grasps
-
     table, stats = infer_grasps(
         model, mesh, geometry_field.features, geometry_field.occupancy, geometry_field.confidence, cfg.infer,
         make_rng(base, "fit_source", category, "infer"), object_id=object_id, origin="nsgf",
@@ -213,13 +213,7 @@ def _infer_source(metrics: dict, model, mesh, geometry_field, cfg: FitSourceConf
 def _validity_cloud(model, mesh, geometry_field, scale: float, cfg: FitSourceConfig, base: BaseConfig,
                     category: str) -> tuple[np.ndarray, np.ndarray]:
     """(M, 3) surface points (metric canonical frame, the inference's seeded draw) and their (M,) validity logits."""
-    import torch
-
-    from fgcore.config import rng as make_rng
-    from fgcore.nsgf.infer import sample_surface
-    from fgcore.nsgf.model import run_field
-
-    pts, nrm = sample_surface(mesh, cfg.infer.n_points, make_rng(base, "fit_source", category, "infer"))
+    pts, nrm = sample_surface(mesh, cfg.infer.n_points, make_rng(base, "fit_source", category, "infer"), np.float32)
     with torch.no_grad():
         p = torch.as_tensor(pts)
         logits = run_field(model, p, geometry_field.features(p), scale, torch.as_tensor(nrm)).logit.numpy()
@@ -228,8 +222,6 @@ def _validity_cloud(model, mesh, geometry_field, scale: float, cfg: FitSourceCon
 
 def _simulate_labels(metrics: dict, mesh, T, success, cfg: FitSourceConfig, base: BaseConfig, category: str, trial_fn) -> None:
     """Re-simulate a seeded subset of the labels (T (N, 4, 4), success (N,)) fully open; adds ``labels_sim_*``."""
-    from fgcore.config import rng as make_rng
-
     r = make_rng(base, "fit_source", category, "sim_labels")
     idx = np.sort(r.choice(len(T), size=min(cfg.sim_label_grasps, len(T)), replace=False))
     res = trial_fn(mesh, T[idx], None)
@@ -268,9 +260,6 @@ def fit_source(
         simulator's, ``fgcore.sim.start_free``) applied to the inferred grasps when
         ``cfg.sim_start_filter``; None skips it.
     """
-    from fgcore.config import rng as make_rng
-    from fgcore.nsgf.targets import check_labels, contact_records
-
     check_labels(T, width, success, "source labels")
     t0 = time.perf_counter()
     held = split_grasps(len(T), cfg.holdout_fraction, make_rng(base, "fit_source", category, "split"))
@@ -296,11 +285,6 @@ def fit_source(
 
 def _grasp_level(model, ev, hold) -> dict:
     """Held-out grasp-level check: score = mean validity logit at a grasp's two contacts vs its label."""
-    import torch
-    from sklearn.metrics import roc_auc_score
-
-    from fgcore.nsgf.model import run_field
-
     with torch.no_grad():
         logit = run_field(model, torch.as_tensor(ev.points), torch.as_tensor(ev.features), ev.scale).logit.numpy()
     g, inv = np.unique(hold.grasp, return_inverse=True)
@@ -317,8 +301,6 @@ def _grasp_level(model, ev, hold) -> dict:
 
 def _start_filter(table: pa.Table, mesh, cfg: FitSourceConfig, free_fn) -> tuple[pa.Table, int, float]:
     """(table without the grasps that start in collision, re-ranked; how many were dropped; ms)."""
-    from fgcore.grasps import keep_ranked, poses_and_widths
-
     t = time.perf_counter()
     T, w = poses_and_widths(table)
     free = np.asarray(free_fn(mesh, T, None if cfg.sim_open_start else w), dtype=bool)
@@ -327,8 +309,6 @@ def _start_filter(table: pa.Table, mesh, cfg: FitSourceConfig, free_fn) -> tuple
 
 def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.random.Generator) -> tuple[pa.Table, dict]:
     """Simulate a seeded random subset of the inferred grasps (always including rank 0)."""
-    from fgcore.grasps import poses_and_widths
-
     n = table.num_rows
     if cfg.sim_grasps == 0 or cfg.sim_grasps >= n:
         idx = np.arange(n)
@@ -344,8 +324,6 @@ def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.ran
         reason[i] = None if r.success else str(r.reason)
     table = table.set_column(table.schema.get_field_index("success"), "success", pa.array(succ, pa.bool_()))
     table = table.set_column(table.schema.get_field_index("failure_reason"), "failure_reason", pa.array(reason, pa.string()))
-    from collections import Counter
-
     return table, {
         "sim_n_grasps": int(len(idx)),
         "sim_success_rate": float(ok.mean()) if len(ok) else None,
@@ -356,10 +334,6 @@ def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.ran
 
 def write_source_fit(fit: SourceFit, out_dir: str | Path, cfg: FitSourceConfig, category: str) -> Path:
     """Write nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap (atomic dir)."""
-    from fgcore.artifacts import atomic_dir, write_json
-    from fgcore.grasps import poses_and_widths, write_grasps
-    from fgcore.nsgf.model import save_nsgf
-
     with atomic_dir(out_dir) as tmp:
         save_nsgf(fit.model, tmp / "nsgf.pt", {"category": category, "object_id": fit.metrics.get("object_id"),
                                                "scale": float(np.linalg.norm(fit.mesh.extents)), "geometry": cfg.geometry})
@@ -382,7 +356,7 @@ def _spread(n: int, k: int) -> np.ndarray:
 
 
 def _plot(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -> None:
-    from fgcore.viz.plots import save_mesh_grasps
+    from fgcore.viz.plots import save_mesh_grasps  # deferred: it imports matplotlib
 
     idx = _spread(len(T), cfg.plot_grasps)
     m = fit.metrics
@@ -393,9 +367,6 @@ def _plot(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) ->
 
 
 def _scene(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -> None:
-    from fgcore.viz.scene import SceneWriter
-    from fgcore.viz.wire import success_colors
-
     idx = _spread(len(T), cfg.scene_grasps)
     q = 1.0 / (1.0 + np.exp(-np.clip(fit.logits, -30, 30)))
     colors = np.stack([1.0 - q, q, np.full_like(q, 0.2), np.ones_like(q)], axis=1)  # red invalid -> green valid
@@ -408,16 +379,8 @@ def _scene(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -
 
 def geometry_field_for(mesh, cfg: FitSourceConfig, base: BaseConfig, category: str, completion_path: str | Path):
     """The source's geometry field: ShapeField.from_mesh (completion) or a voxelised mesh field."""
-    from fgcore.config import rng as make_rng
-
     if cfg.geometry == "mesh":
-        from fgcore.nsgf.fields import mesh_shape_field
-
         return mesh_shape_field(mesh, cfg.mesh_field_resolution, feature_dim=cfg.model.feature_dim)
-    from fgcore.artifacts import require
-    from fgcore.geometry.field import ShapeField
-    from fgcore.geometry.train import load_completion_model
-
     path = require(completion_path, f"train_completion@{category}")
     model, blob = load_completion_model(path)
     ccfg = blob.get("config", {})
@@ -426,8 +389,6 @@ def geometry_field_for(mesh, cfg: FitSourceConfig, base: BaseConfig, category: s
     if f.feature_grid.shape[0] != cfg.model.feature_dim:
         raise FuncGraspError(f"{path}: completion features have {f.feature_grid.shape[0]} channels, fit_source.model.feature_dim is {cfg.model.feature_dim}")
     if cfg.geometry == "completion_features":
-        from fgcore.nsgf.fields import mesh_shape_field
-
         exact = mesh_shape_field(mesh, cfg.mesh_field_resolution, feature_dim=cfg.model.feature_dim)
         return ShapeField(exact.occupancy_grid, f.feature_grid, f.scale, np.eye(4), T_cam_obj_true=np.eye(4), scale_true=f.scale)
     return f
@@ -439,22 +400,14 @@ def run_fit_source(category: str, base: BaseConfig, cfg: FitSourceConfig, sim_cf
 
     ``sim_cfg``: a ``fgcore.sim.SimConfig`` (None: skip the simulation metrics). Returns the metrics.
     """
-    import torch
-
-    from fgcore.artifacts import require
-
     torch.set_num_threads(cfg.torch_threads or base.threads)
     source_dir = Path(source_dir)
     grasps_path = require(source_dir / "source_grasps.parquet", f"annotate_source@{category}")
-    from fgcore.dataset.objects import load_mesh
-
     mesh = load_mesh(require(source_dir / "mesh.ply", f"annotate_source@{category}"))
     T, w, s, oid = load_labels(grasps_path)
     field_ = geometry_field_for(mesh, cfg, base, category, completion_path)
     trial_fn = free_fn = None
     if sim_cfg is not None:
-        from fgcore.sim import make_runner, run_trials, start_free
-
         runner = make_runner(base.threads)
         trial_fn = lambda m, TT, ww: run_trials(m, TT, ww, sim_cfg, runner)  # noqa: E731
         free_fn = lambda m, TT, ww: start_free(m, TT, ww, sim_cfg)  # noqa: E731

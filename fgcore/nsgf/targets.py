@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from fgcore import gripper
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.sampling import sample_surface
 from fgcore.transforms import is_rigid
 
 
@@ -256,8 +257,7 @@ def build_targets(
     records = contact_records(mesh, T_obj_gripper, width, success, cfg.contact_margin)
     if not records.success.any():
         raise FuncGraspError(f"{where}: no successful grasp has both finger contacts on the mesh (check the frames / units)")
-    pts, face = trimesh.sample.sample_surface(mesh, cfg.n_surface, seed=rng) if cfg.n_surface else (np.zeros((0, 3)), np.zeros(0, int))
-    nrm = mesh.face_normals[face]
+    pts, nrm = sample_surface(mesh, cfg.n_surface, rng) if cfg.n_surface else (np.zeros((0, 3)), np.zeros((0, 3)))
     points = np.concatenate([pts, records.p])
     normals = np.concatenate([nrm, records.normal])
     return label_points(points, normals, records, cfg.radius, object_scale(mesh)), records

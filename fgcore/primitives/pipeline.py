@@ -17,26 +17,37 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 import pyarrow as pa
+import pyarrow.compute as pc
+import torch
+from tqdm import tqdm
 
 from fgcore.artifacts import (
     atomic_dir,
     fixed_list_to_numpy,
     read_table,
+    require,
     vectors_to_arrow,
     write_json,
     write_table,
 )
 from fgcore.config import BaseConfig, rng, stage_seed
+from fgcore.dataset.objects import keypoints as object_keypoints, load_mesh as load_object_mesh, read_objects
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.sampling import sample_surface
+from fgcore.primitives import model as M
 from fgcore.primitives.config import FitPrimitivesConfig, TrainSegmentationConfig
+from fgcore.primitives.infer import centres_from_labels, primitive_centres
+from fgcore.primitives.metrics import centre_error, correspondence_score
+from fgcore.primitives.model import closest_primitive
+from fgcore.primitives.plot import plot_primitives
+from fgcore.primitives.sdf import ShapeSkipped, sample_sdf
+from fgcore.primitives.segnet import LabelledCloud, SegNetSpec, accuracy, save_segnet, train_segnet
 from fgcore.schemas import SHAPES_SCHEMA, PRIMITIVES_SCHEMA, LABELS_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
 
 
 def _set_threads(base: BaseConfig) -> None:
-    import torch
-
     torch.set_num_threads(base.threads)
 
 
@@ -49,10 +60,6 @@ def category_rows(objects: pa.Table, category: str) -> list[dict[str, Any]]:
 
 
 def _sample_all(rows, load_mesh, base, cfg, category):
-    from tqdm import tqdm
-
-    from fgcore.primitives.sdf import ShapeSkipped, sample_sdf
-
     samples, meshes, status = {}, {}, {}
     for row in tqdm(rows, desc=f"sdf samples {category}", leave=False, mininterval=2.0):
         oid = row["object_id"]
@@ -70,10 +77,7 @@ def _sample_all(rows, load_mesh, base, cfg, category):
 
 
 def _label_shape(mesh, spheres_norm, scale, base, category, oid, cfg):
-    from fgcore.primitives.model import closest_primitive
-    from fgcore.primitives.sdf import sample_surface
-
-    pts, _ = sample_surface(mesh, cfg.label_points, rng(base, "fit_primitives", category, oid, "labels"))
+    pts, _ = sample_surface(mesh, cfg.label_points, int(rng(base, "fit_primitives", category, oid, "labels").integers(2**31)))
     labels, _ = closest_primitive(pts / scale, spheres_norm)
     return pts.astype(np.float32), labels
 
@@ -96,8 +100,6 @@ def _fit_spheres(samples, train_ids, test_ids, cfg: FitPrimitivesConfig, seed: i
     Returns (decoder, train latents (n_train, latent_dim), loss history,
     {object_id: (n_spheres, 4) spheres (centre xyz, radius) in the normalised canonical frame}).
     """
-    from fgcore.primitives import model as M
-
     decoder, train_lat, hist = M.fit_autodecoder([samples[i] for i in train_ids], cfg, seed)
     log.info("%s: decoder fitted on %d shapes, loss %.4f -> %.4f", category, len(train_ids), hist[0], hist[-1])
     spheres = dict(zip(train_ids, M.decode(decoder, train_lat)))
@@ -109,8 +111,6 @@ def _fit_spheres(samples, train_ids, test_ids, cfg: FitPrimitivesConfig, seed: i
 
 def _fit_quality(spheres, samples, fitted: list[str], cfg: FitPrimitivesConfig, status: dict) -> dict[str, dict[str, float]]:
     """{object_id: {error name: value}} of the fitted shapes; diverged shapes are added to ``status``."""
-    from fgcore.primitives import model as M
-
     errs = M.shape_errors([spheres[i] for i in fitted], [samples[i] for i in fitted], cfg)
     quality = {oid: {k: float(errs[k][n]) for k in errs} for n, oid in enumerate(fitted)}
     for oid in fitted:
@@ -129,8 +129,6 @@ def _label_all(ok, samples, meshes, spheres, split, base: BaseConfig, cfg: FitPr
     Returns {"labels", "prims", "vecs": column lists; "surface_centres", "surfaces" (N, 3)
     float64, "n_present": {object_id: ...}}.
     """
-    from fgcore.primitives.infer import centres_from_labels
-
     label_rows: dict[str, list] = {k: [] for k in ("object_id", "split", "x", "y", "z", "label")}
     prim_rows: dict[str, list] = {k: [] for k in ("object_id", "split", "primitive", "radius", "radius_norm", "n_points")}
     prim_vec: dict[str, list] = {"centre": [], "centre_norm": [], "surface_centre": []}
@@ -272,8 +270,6 @@ def fit_category(
     -------
     The metrics dict also written to ``out_dir/metrics.json``.
     """
-    from fgcore.primitives.metrics import correspondence_score
-
     _set_threads(base)
     t0 = time.perf_counter()
     rows = category_rows(objects, category)
@@ -308,9 +304,6 @@ def fit_category(
 def _write_fit(out_dir, decoder, cfg: FitPrimitivesConfig, train_ids, train_lat, tables, metrics, shown, split, surfaces,
                category: str) -> None:
     """Write decoder.pt, the three tables, metrics.json and primitives.png (of ``shown``) atomically."""
-    from fgcore.primitives import model as M
-    from fgcore.primitives.plot import plot_primitives
-
     labels_table, prim_table, shapes_table = tables
     with atomic_dir(out_dir) as tmp:
         M.save_decoder(tmp / "decoder.pt", decoder, cfg, train_ids, train_lat)
@@ -323,16 +316,12 @@ def _write_fit(out_dir, decoder, cfg: FitPrimitivesConfig, train_ids, train_lat,
 
 
 def _labels_of(table: pa.Table, oid: str) -> np.ndarray:
-    import pyarrow.compute as pc
-
     sub = table.filter(pc.equal(table.column("object_id"), oid))
     return sub.column("label").to_numpy().astype(np.int64)
 
 
 def read_labelled_clouds(fit_dir: str | Path) -> dict[str, Any]:
     """The fit_primitives labels as {object_id: LabelledCloud} plus splits and sphere parameters."""
-    from fgcore.primitives.segnet import LabelledCloud
-
     fit_dir = Path(fit_dir)
     labels = read_table(fit_dir / "labels.parquet", LABELS_SCHEMA)
     prims = read_table(fit_dir / "primitives.parquet", PRIMITIVES_SCHEMA)
@@ -368,13 +357,7 @@ def train_category(
     centres), ``missing_share`` / ``spurious_share``, and ``correspondence`` (see
     ``fgcore.primitives.metrics``) with the predicted centres.
     """
-    import torch
-    from dvclive import Live
-
-    from fgcore.primitives.infer import centres_from_labels, primitive_centres
-    from fgcore.primitives.metrics import centre_error, correspondence_score
-    from fgcore.primitives.plot import plot_primitives
-    from fgcore.primitives.segnet import SegNetSpec, accuracy, save_segnet, train_segnet
+    from dvclive import Live  # deferred: it imports dvc (and its logging set-up), which fit_primitives never needs
 
     _set_threads(base)
     t0 = time.perf_counter()
@@ -434,30 +417,23 @@ def train_category(
 
 
 def _objects_and_keypoints(objects_path: str | Path, category: str) -> tuple[pa.Table, dict[str, dict]]:
-    from fgcore.artifacts import require
-    from fgcore.dataset.objects import keypoints, read_objects
-
     table = read_objects(require(objects_path, "augment"))
-    kp = {r["object_id"]: keypoints(r) for r in table.to_pylist() if r["category"] == category}
+    kp = {r["object_id"]: object_keypoints(r) for r in table.to_pylist() if r["category"] == category}
     return table, kp
 
 
 def run_fit_primitives(base: BaseConfig, cfg: FitPrimitivesConfig, category: str, objects_path: str | Path, out_dir: str | Path,
                        root: str | Path = ".") -> dict:
     """The ``fit_primitives`` stage: read objects.parquet and its meshes, ``fit_category``, write ``out_dir``."""
-    from fgcore.dataset.objects import load_mesh
-
     base.category(category)  # an unknown name is a one-line error naming the registry
     table, kp = _objects_and_keypoints(objects_path, category)
-    return fit_category(base, cfg, category, table, lambda row: load_mesh(row, root), out_dir, kp)
+    return fit_category(base, cfg, category, table, lambda row: load_object_mesh(row, root), out_dir, kp)
 
 
 def run_train_segmentation(
     base: BaseConfig, cfg: TrainSegmentationConfig, category: str, objects_path: str | Path, fit_dir: str | Path, out_dir: str | Path
 ) -> dict:
     """The ``train_segmentation`` stage: the fit_primitives labels of ``category`` -> ``train_category``."""
-    from fgcore.artifacts import require
-
     base.category(category)
     _, kp = _objects_and_keypoints(objects_path, category)
     require(Path(fit_dir) / "labels.parquet", f"fit_primitives@{category}")

@@ -15,6 +15,7 @@ import numpy as np
 import trimesh
 
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.sampling import sample_surface
 
 
 class ShapeSkipped(FuncGraspError):
@@ -58,18 +59,6 @@ def normalised(mesh: trimesh.Trimesh, scale: float) -> trimesh.Trimesh:
     return out
 
 
-def sample_surface(mesh: trimesh.Trimesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Area-uniform surface samples.
-
-    Returns
-    -------
-    points : (n, 3) float64, in the mesh's frame.
-    normals : (n, 3) float64 unit face normals at the samples.
-    """
-    pts, face = trimesh.sample.sample_surface(mesh, int(n), seed=int(rng.integers(2**31)))
-    return np.asarray(pts, dtype=np.float64), np.asarray(mesh.face_normals[face], dtype=np.float64)
-
-
 def signed_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     """(M, 3) query points -> (M,) float32 signed distance to ``mesh`` (negative inside)."""
     import open3d as o3d
@@ -109,7 +98,7 @@ def sample_sdf(
     """
     scale = check_mesh(mesh, name, min_area)
     norm = normalised(mesh, scale)
-    surf, _ = sample_surface(norm, n_near, rng)
+    surf, _ = sample_surface(norm, n_near, int(rng.integers(2**31)))
     sig = np.where(np.arange(n_near) < n_near // 2, sigma_near, sigma_far)[:, None]
     near = surf + rng.normal(size=surf.shape) * sig
     uni = rng.uniform(-cube, cube, size=(n_uniform, 3))

@@ -20,16 +20,23 @@ import dataclasses
 import hashlib
 import logging
 import math
+import sys
 import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
+from scipy.spatial import cKDTree
+from tqdm import tqdm
 
 from fgcore.acronym import load_acronym_mesh, read_acronym
+from fgcore.artifacts import atomic_path, write_json
 from fgcore.categories import BUILTIN, by_acronym_prefix
+from fgcore.config import from_dict, load_params
 from fgcore.errors import FuncGraspError
+from fgcore.gripper import control_points
 from fgcore.sim.config import SimConfig
 from fgcore.sim.runner import TrialRunner, make_runner, object_spec, run_trials
 
@@ -88,8 +95,6 @@ def make_split(objects: list[CalibrationObject], val_fraction: float = 1.0 / 3.0
 
 def load_split(path: str | Path = SPLIT_PATH) -> dict[str, list[str]]:
     """Read the split file ({"tune": [names], "val": [names]}); a bad file is a one-line error."""
-    import yaml
-
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
@@ -200,10 +205,6 @@ def label_consistency(T_obj_gripper: np.ndarray, success: np.ndarray, radius: fl
     flipped a smooth ground truth with probability e independently per grasp, two such grasps
     agree with probability 1 - 2e(1 - e), and a simulator that reproduced the ground truth exactly
     would agree with FleX 1 - e."""
-    from scipy.spatial import cKDTree
-
-    from fgcore.gripper import control_points
-
     T = np.asarray(T_obj_gripper, dtype=np.float64).reshape(-1, 4, 4)
     y = np.asarray(success, bool)
     a = control_points(T).reshape(len(T), -1) / math.sqrt(5)
@@ -290,8 +291,6 @@ def calibrate(objects: list[CalibrationObject], config: SimConfig | None = None,
     if not objects:
         raise FuncGraspError("calibrate: no objects (is ../shared/data/acronym present?)")
     per, groups, secs = {}, {}, 0.0
-    from tqdm import tqdm
-
     for obj in tqdm(objects, desc="calibration objects", unit="object"):
         r, sim, ref = calibrate_object(obj, config, runner, n_per_object, seed, dump)
         log.info("%s: accuracy %.3f kappa %.3f (%.1f trials/s)", obj.name, r["accuracy"], r["kappa"], r["trials_per_second"])
@@ -364,13 +363,6 @@ def _row(name: str, r: dict) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     """CLI: ``python -m fgcore.sim.calibrate [--split tune|val|all] [--n-per-object N] [--out JSON] [--set key=value ...]``."""
-    import sys
-
-    import yaml
-
-    from fgcore.artifacts import atomic_path, write_json
-    from fgcore.config import from_dict, load_params
-
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--roots", nargs="*", default=[str(r) for r in DATA_ROOTS], help="ACRONYM dataset folders")
     ap.add_argument("--split", default="tune", help="tune (default), val or all")

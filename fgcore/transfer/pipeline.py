@@ -38,9 +38,10 @@ from fgcore.config import check
 from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table
 from fgcore.nsgf.fit import FitConfig, fit_nsgf
-from fgcore.nsgf.infer import InferConfig, infer_grasps, roll_free, sample_surface
+from fgcore.geometry.sampling import sample_surface
+from fgcore.nsgf.infer import InferConfig, infer_grasps, roll_free
 from fgcore.nsgf.model import build_model
-from fgcore.nsgf.targets import TargetConfig, build_targets
+from fgcore.nsgf.targets import TargetConfig, build_targets, check_mesh
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
 from fgcore.nsgf.surface import closest_fn, exit_fn
 
@@ -143,7 +144,8 @@ def primitive_centres_of(seg_model, mesh, n_points: int, rng: np.random.Generato
     """(S, 3) primitive centres of a mesh from ``n_points`` uniform surface points."""
     from fgcore.primitives.infer import primitive_centres
 
-    pts, _ = sample_surface(mesh, n_points, rng)
+    check_mesh(mesh)
+    pts, _ = sample_surface(mesh, n_points, rng, np.float32)
     centres, _ = primitive_centres(seg_model, pts.astype(np.float64), seed=int(rng.integers(2**31)))
     return centres
 

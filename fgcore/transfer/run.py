@@ -16,19 +16,33 @@ target's NSGF), ``figures/<view>.png``, ``scene.mcap`` (each target at its own l
 
 from __future__ import annotations
 
+import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
+import torch
+import trimesh
 from tqdm import tqdm
 
-from fgcore.artifacts import POSE_TYPE, atomic_dir, poses_to_arrow, read_table, require, write_json, write_table
+from fgcore.artifacts import POSE_TYPE, atomic_dir, poses_to_arrow, read_table, require, safe_name, write_json, write_table
+from fgcore.baselines.antipodal_cloud import AntipodalCloudConfig, sample_antipodal_cloud
 from fgcore.config import BaseConfig, rng as make_rng
-from fgcore.grasps import poses_and_widths, read_grasps, write_grasps
+from fgcore.dataset.objects import load_mesh
+from fgcore.errors import FuncGraspError
+from fgcore.geometry.field import ShapeField
+from fgcore.grasps import make_grasps_table, poses_and_widths, read_grasps, write_grasps
+from fgcore.nsgf.model import NSGF, load_nsgf, save_nsgf
+from fgcore.primitives.segnet import load_segnet
+from fgcore.schemas import GEOMETRY_SCHEMA, TARGETS_SCHEMA  # noqa: F401 (re-exported)
+from fgcore.sim import make_runner
+from fgcore.transfer.fanout import map_targets
 from fgcore.transfer.pipeline import TransferConfig, prepare_source, transfer_target
-from fgcore.schemas import TARGETS_SCHEMA  # noqa: F401 (re-exported)
+from fgcore.transforms import invert, table_plane
+from fgcore.views import read_views
+from fgcore.viz.scene import SceneWriter
 
 log = logging.getLogger(__name__)
 
@@ -73,10 +87,6 @@ def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
 
 
 def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=None):
-    from fgcore.dataset.objects import load_mesh
-    from fgcore.geometry.field import ShapeField
-    from fgcore.nsgf.model import load_nsgf
-
     mesh = load_mesh(require(inp.source / "mesh.ply", "annotate_source"))
     labels = read_grasps(require(inp.source / "source_grasps.parquet", "annotate_source"))
     T, w = poses_and_widths(labels)
@@ -88,9 +98,6 @@ def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=
 
 def _antipodal(view, T_cam_obj_est: np.ndarray, rng):
     """Baseline (ii) on the view's partial cloud -> (T in the estimated canonical frame, T_cam, w, score)."""
-    from fgcore.baselines.antipodal_cloud import AntipodalCloudConfig, sample_antipodal_cloud
-    from fgcore.transforms import invert
-
     cloud = view.partial_cloud().astype(np.float64)
     T_cam_world = invert(view.T_world_cam)
     table_point = T_cam_world[:3, 3]
@@ -137,11 +144,6 @@ class TargetOutcome:
 
 def target_jobs(targets: list[dict], views: dict):
     """Yield a ``TargetJob`` per target row, loading its completed mesh and field (lazily, in order)."""
-    import trimesh
-
-    from fgcore.errors import FuncGraspError
-    from fgcore.geometry.field import ShapeField
-
     for row in targets:
         view = views.get(row["view_id"])
         if row["status"] != "ok":
@@ -156,9 +158,6 @@ def target_jobs(targets: list[dict], views: dict):
 def compute_target(shared: TransferShared, job: TargetJob, runner) -> TargetOutcome:
     """The antipodal baseline (model-free: needs only the view) and FuncGrasp's transfer for one
     target; a ``FuncGraspError`` of the transfer becomes ``TargetOutcome.error``. Writes nothing."""
-    from fgcore.errors import FuncGraspError
-    from fgcore.transforms import table_plane
-
     base, cfg, category, row = shared.base, shared.cfg, shared.category, job.row
     vid = row["view_id"]
     anti = None
@@ -178,9 +177,6 @@ def compute_target(shared: TransferShared, job: TargetJob, runner) -> TargetOutc
 
 def _read_targets(inp: TransferInputs, cfg: TransferConfig, category: str) -> list[dict]:
     """The chosen geometry rows (``choose_targets``) of the category; none is a one-line error."""
-    from fgcore.errors import FuncGraspError
-    from fgcore.schemas import GEOMETRY_SCHEMA
-
     geometry = read_table(require(inp.geometry / "geometry.parquet", f"infer_geometry@{category}"), GEOMETRY_SCHEMA)
     targets = choose_targets(geometry, cfg.max_targets)
     if not targets:
@@ -190,8 +186,6 @@ def _read_targets(inp: TransferInputs, cfg: TransferConfig, category: str) -> li
 
 def _target_views(inp: TransferInputs, category: str, targets: list[dict]) -> dict:
     """{view_id: View} of the targets' test views in the render stage's views.mcap."""
-    from fgcore.views import read_views
-
     wanted = {r["view_id"] for r in targets}
     return {v.view_id: v for v in read_views(require(inp.views_mcap, "render"), categories=[category], splits=["test"]) if v.view_id in wanted}
 
@@ -202,12 +196,6 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
     Targets are computed by ``map_targets`` (here one after another, or as Ray tasks with
     ``$FUNCGRASP_RUNNER=ray``) and written in target order.
     """
-    import torch
-
-    from fgcore.primitives.segnet import load_segnet
-    from fgcore.sim import make_runner
-    from fgcore.transfer.fanout import map_targets
-
     torch.set_num_threads(base.threads)
     targets = _read_targets(inp, cfg, category)
     seg = load_segnet(inp.segmentation)
@@ -221,8 +209,6 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
 
 def _write_transfer(out_dir: Path, category: str, targets: list[dict], outcomes, source) -> dict:
     """Write every target's outputs in target order, then targets.parquet and metrics.json (atomic dir) -> metrics."""
-    from fgcore.viz.scene import SceneWriter
-
     rows, stats_all = [], []
     with atomic_dir(out_dir) as tmp:
         scene = SceneWriter(tmp / "scene.mcap", metadata={"category": category, "frame": "estimated canonical object frame"})
@@ -242,10 +228,6 @@ def _write_transfer(out_dir: Path, category: str, targets: list[dict], outcomes,
 def _write_target(tmp: Path, scene, k: int, row: dict, out: TargetOutcome, category: str, source) -> tuple[dict, dict | None]:
     """Write target k's grasp sets, NSGF, figure and scene entries -> (its targets.parquet row,
     its step statistics or None when it failed)."""
-    import json
-
-    from fgcore.artifacts import safe_name
-
     vid, name = row["view_id"], safe_name(row["view_id"])
     record = {"view_id": vid, "object_id": row["object_id"], "category": category, "status": "ok", "error": None,
               "T_cam_obj_est": row["T_cam_obj_est"], "scale_est": row["scale_est"]}
@@ -274,8 +256,6 @@ def _write_target(tmp: Path, scene, k: int, row: dict, out: TargetOutcome, categ
 def _write_antipodal(gdir: Path, row: dict, antipodal: tuple | None) -> int:
     """Write the antipodal baseline's grasps (T (K, 4, 4) est. canonical, T_cam (K, 4, 4) camera
     frame, widths, scores) when there are any -> their number (0 without)."""
-    from fgcore.grasps import make_grasps_table
-
     if antipodal is None:
         return 0
     Ta, Ta_cam, wa, sa = antipodal
@@ -287,8 +267,6 @@ def _write_antipodal(gdir: Path, row: dict, antipodal: tuple | None) -> int:
 
 def _save_target_nsgf(nsgf_dir: Path, name: str, model_state: dict, source, meta: dict) -> None:
     """Save the target's fine-tuned NSGF (the source's architecture) as ``nsgf/<name>.pt``."""
-    from fgcore.nsgf.model import NSGF, save_nsgf
-
     model = NSGF(source.model.cfg)
     model.load_state_dict(model_state)
     nsgf_dir.mkdir(exist_ok=True)
@@ -298,7 +276,7 @@ def _save_target_nsgf(nsgf_dir: Path, name: str, model_state: dict, source, meta
 def _draw_target(tmp: Path, scene, k: int, name: str, vid: str, mesh, T: np.ndarray, w: np.ndarray) -> None:
     """figures/<name>.png (the top 200 grasps) and target k in scene.mcap at k s: the completed
     mesh and at most ~300 of the grasps T (N, 4, 4), w (N,) (est. canonical object frame)."""
-    from fgcore.viz.plots import save_mesh_grasps
+    from fgcore.viz.plots import save_mesh_grasps  # deferred: it imports matplotlib
 
     (tmp / "figures").mkdir(exist_ok=True)
     top = slice(0, 200)

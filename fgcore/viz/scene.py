@@ -21,8 +21,12 @@ from pathlib import Path
 from typing import Sequence
 
 import numpy as np
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from fgcore.artifacts import atomic_path
+from fgcore.views import matrix_to_quat
+from fgcore.viz.mcap_out import McapOut
 from fgcore.viz.wire import gripper_segments
 
 DEFAULT_TOPIC = "/scene"
@@ -49,8 +53,6 @@ def _stamp(ns: int):
 
 def _pose(T: np.ndarray | None):
     from foxglove.messages import Pose, Quaternion, Vector3
-
-    from fgcore.views import matrix_to_quat
 
     T = np.eye(4) if T is None else np.asarray(T, dtype=np.float64)
     q = matrix_to_quat(T[:3, :3])
@@ -120,8 +122,6 @@ class SceneWriter:
         from foxglove.messages import FrameTransform, FrameTransforms
 
         from foxglove.messages import Quaternion, Vector3
-
-        from fgcore.views import matrix_to_quat
 
         T = np.asarray(T_parent_child, dtype=np.float64)
         q = matrix_to_quat(T[:3, :3])
@@ -257,8 +257,6 @@ class SceneWriter:
         """Write the file (atomically) and return its path; later calls do nothing."""
         from foxglove.messages import SceneUpdate
 
-        from fgcore.viz.mcap_out import McapOut
-
         if self._closed:
             return self.path
         self._closed = True
@@ -279,9 +277,6 @@ def read_scene_counts(path: str | Path) -> dict[str, int]:
 
     A small reader for tests and sanity checks; uses the ``mcap`` reader with protobuf decoding.
     """
-    from mcap.reader import make_reader
-    from mcap_protobuf.decoder import DecoderFactory
-
     counts: dict[str, int] = {}
     with open(path, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])

@@ -16,7 +16,7 @@ class OraclePose(torch.nn.Module):
 
     def __init__(self, T: np.ndarray, s: float, cloud: np.ndarray, n_points: int = 256):
         super().__init__()
-        _, c, r = gpose.normalise_cloud(cloud, n_points, np.random.default_rng(0))
+        _, c, r = gpose.pose_net_input(cloud, n_points, np.random.default_rng(0))
         out = np.concatenate([T[:3, 2], T[:3, 0], (T[:3, 3] - c) / r, [np.log(s / r)]])
         self.out = torch.tensor(out, dtype=torch.float32)[None]
 

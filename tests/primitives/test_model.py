@@ -10,7 +10,8 @@ import torch
 
 from fgcore.primitives import model as M
 from fgcore.primitives.config import FitPrimitivesConfig
-from fgcore.primitives.sdf import sample_sdf, sample_surface
+from fgcore.geometry.sampling import sample_surface
+from fgcore.primitives.sdf import sample_sdf
 
 from .shapes import make_mug, two_spheres
 
