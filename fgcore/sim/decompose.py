@@ -14,7 +14,10 @@ import logging
 from pathlib import Path
 
 import numpy as np
+import trimesh
+from scipy.spatial import ConvexHull, QhullError
 
+from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
 from fgcore.sim.hand import cache_dir
 
@@ -41,15 +44,11 @@ def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int =
     CoACD's manifold pre-processing closes it (slower). ``coacd_settings`` override
     ``COACD_SETTINGS``. Raises a one-line ``FuncGraspError`` on an empty or degenerate mesh.
     """
-    import trimesh
-
     if mesh is None or len(mesh.faces) == 0 or len(mesh.vertices) < 4:
         raise FuncGraspError("object mesh: empty or fewer than 4 vertices, cannot decompose")
     if not np.isfinite(mesh.vertices).all():
         raise FuncGraspError("object mesh: non-finite vertices")
     if not mesh.is_watertight:
-        import trimesh
-
         mesh = mesh.copy()
         trimesh.repair.fill_holes(mesh)
         log.info("object mesh is open; after filling holes watertight=%s", mesh.is_watertight)
@@ -59,7 +58,7 @@ def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int =
         raise FuncGraspError("object mesh: degenerate (flat or collinear), cannot build a convex hull") from None
     if mesh.is_watertight and hull.volume > 0 and abs(mesh.volume) >= 0.995 * hull.volume:
         return [(np.asarray(hull.vertices), np.asarray(hull.faces))]
-    import coacd
+    import coacd  # deferred: needed on a cache miss only
 
     coacd.set_log_level("error")
     parts = coacd.run_coacd(
@@ -84,8 +83,6 @@ def digest_path(path: str | Path) -> Path:
 def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> None:
     """Write convex parts as one OBJ, one ``o part_k`` group each, and its content hash beside it
     (``digest_path``), both atomically."""
-    from fgcore.artifacts import atomic_path
-
     lines, offset = [], 1
     for k, (v, f) in enumerate(parts):
         lines.append(f"o part_{k}")
@@ -173,8 +170,6 @@ def materialise(sha256: str, fetch) -> Path:
     got = hashlib.sha256(data).hexdigest()
     if got != sha256:
         raise FuncGraspError(f"decomposition {sha256[:12]}: shipped bytes hash to {got[:12]}, not to their name")
-    from fgcore.artifacts import atomic_path
-
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     with atomic_path(side) as tmp:
@@ -209,8 +204,6 @@ def simplify_hull(vertices: np.ndarray, tolerance: float) -> np.ndarray:
     hundreds of vertices (a mug: 5,779 over 28 parts) and every GJK support query in Bullet walks
     all of them; at 0.5 mm most parts keep a few dozen.
     """
-    from scipy.spatial import ConvexHull, QhullError
-
     v = np.asarray(vertices, dtype=np.float64)
     try:
         v = v[ConvexHull(v).vertices]
@@ -236,8 +229,6 @@ def simplify_hull(vertices: np.ndarray, tolerance: float) -> np.ndarray:
 def simplified(path: str | Path, tolerance: float) -> Path:
     """Path of the decomposition OBJ at ``path`` with every part simplified (``simplify_hull``),
     cached beside it by content hash and tolerance; ``tolerance`` 0 returns ``path``."""
-    import trimesh
-
     if tolerance <= 0:
         return Path(path)
     path = Path(path)

@@ -17,11 +17,15 @@ at ``finger_root_z``, q in [0, max_width / 2]; the same link and joint indices.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from pathlib import Path
 
+import pybullet_data
+
 from fgcore import gripper
+from fgcore.artifacts import atomic_path
 from fgcore.gripper import GripperSpec
 
 LEFT_FINGER = 0
@@ -75,8 +79,6 @@ def cache_dir() -> Path:
 
 def franka_mesh_dir() -> Path:
     """The Franka mesh folder of pybullet_data (``.../franka_panda/meshes``)."""
-    import pybullet_data
-
     return Path(pybullet_data.getDataPath()) / "franka_panda" / "meshes"
 
 
@@ -150,10 +152,6 @@ def _box_urdf_text(spec: GripperSpec, friction: float, spinning_friction: float)
 def hand_urdf(friction: float = 1.0, spinning_friction: float = 0.1, spec: GripperSpec | None = None) -> Path:
     """Write (once) and return the hand-only URDF of ``spec`` (default: the active gripper) for the
     given finger friction; the file name holds a hash of its text."""
-    import hashlib
-
-    from fgcore.artifacts import atomic_path
-
     spec = spec or gripper.active()
     if spec.sim_model == "franka_meshes":
         text = _URDF.format(

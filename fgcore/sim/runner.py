@@ -15,13 +15,18 @@ from __future__ import annotations
 import logging
 import multiprocessing as mp
 import os
+from collections import Counter
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
 import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
 
 from fgcore.errors import FuncGraspError
 from fgcore.sim.config import SimConfig
+from fgcore.sim.decompose import decomposition, load_parts, simplified
 from fgcore.sim.world import GraspSimulator, ObjectSpec, TrialResult
 from fgcore.transforms import is_rigid
 
@@ -79,8 +84,6 @@ class SerialRunner:
     """Runs every batch in the calling process (tests, debugging)."""
 
     def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
-        from tqdm import tqdm
-
         return [run_batch(b) for b in tqdm(batches, desc="grasp trials", unit="batch", disable=not progress)]
 
 
@@ -93,8 +96,6 @@ class LocalRunner:
         self.processes = processes
 
     def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
-        from tqdm import tqdm
-
         if self.processes == 1 or len(batches) <= 1:
             return SerialRunner().run(batches, progress)
         ctx = mp.get_context("fork")
@@ -132,11 +133,6 @@ def runner_kind() -> str:
 
 def object_spec(mesh, config: SimConfig) -> ObjectSpec:
     """Decompose ``mesh`` (cached) and compute its mass properties for the simulator."""
-    from scipy.spatial.transform import Rotation
-
-    from fgcore.sim.decompose import decomposition, load_parts, simplified
-    import trimesh
-
     path = simplified(decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls), config.hull_tolerance)
     if mesh.is_watertight and mesh.volume > 1e-9:
         solid = mesh
@@ -238,8 +234,6 @@ def run_trials(
 
 def summarize(results: Sequence[TrialResult]) -> dict:
     """Counts per reason, n, success rate and the number of rejected (invalid) poses."""
-    from collections import Counter
-
     counts = Counter(r.reason for r in results)
     n = len(results)
     return {

@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from fgcore.transforms import matrix_to_quat
 
@@ -100,7 +101,7 @@ class GraspSimulator:
     """A headless pybullet world with one object and the hand; ``trial`` runs one grasp."""
 
     def __init__(self, obj: ObjectSpec, config: SimConfig, gravity_dir=(0.0, 0.0, -1.0)) -> None:
-        import pybullet
+        import pybullet  # deferred: importing it prints a banner, and only a world needs it
         from pybullet_utils import bullet_client
 
         self.cfg = config
@@ -298,8 +299,6 @@ class GraspSimulator:
 
     def _shake_offsets(self) -> list[tuple[list[float], list[float]]]:
         """The shake trajectory as (position, xyzw quaternion) offsets in the gripper frame, per step."""
-        from scipy.spatial.transform import Rotation
-
         cfg, out = self.cfg, []
         n = cfg.shake_steps
         for k in range(n):
