@@ -133,6 +133,8 @@ sim:                        # the simulator's one parameter set (all fields: fgc
   pre_open_margin: 0.01     # m, given-width starts open this much wider
   decomposition_threshold: 0.05   # CoACD concavity threshold of the object
   max_convex_hulls: 32      # most convex parts per object
+  decomposition_faces: 0    # decimate the mesh to at most this many faces before CoACD (0 = as it is)
+  decomposition_effort: standard   # CoACD search: standard | fast
   min_closed_width: 0.0005  # m; 1-2 mm rims are pinches, not "fully closed"
   hull_tolerance: 0.0005    # m; convex parts simplified within 0.5 mm (2x faster trials)
   collision_margin: 0.006   # m; the object's contact surface grown by 6 mm (FleX-like near-contact starts)
@@ -272,8 +274,10 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   verify_top: 10            # the 10 best-ranked grasps simulated on the completed mesh; those that hold go first (0 = rank by confidence only)
   max_contact_shift: 0.02
   reseat_rolls_deg: []      # moved grasps whose hand starts in the object are retried rolled about their closing axis ([] = as moved, the paper; measured worse, docs/nsgf.md)
-  filter_decomposition_threshold: 0.2   # CoACD threshold of the completed mesh in the filter (coarser: a new mesh each target)
-  filter_max_hulls: 8
+  filter_decomposition_threshold: 0.15  # CoACD threshold of the completed mesh in the filter (coarser: a new mesh each target)
+  filter_max_hulls: 12
+  filter_decomposition_faces: 4000   # the completed mesh decimated to 4,000 faces before CoACD (0 = as it is)
+  filter_decomposition_effort: fast  # CoACD search of the filter: fast | standard (docs/sim.md: 2x faster, closer to a fine decomposition)
   filter_open_start: true   # filter trials start fully open (as the labels and evaluate)
   fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, width_weight: 1.0, rotation_weight: 1.0, rotation_loss: vector, balance_validity: true}   # paper: 40 iterations; class-balanced validity BCE (few survivors)
   targets: {n_surface: 0, radius: 0.005, contact_margin: 0.003}   # label only the transferred contacts (see docs/evaluation.md)

@@ -36,6 +36,34 @@ def mesh_hash(vertices: np.ndarray, faces: np.ndarray, *settings: object) -> str
 COACD_SETTINGS = dict(mcts_iterations=60, mcts_nodes=10, resolution=1000)
 """CoACD search settings (lighter than its defaults: ~1 min for a 2k-face mug instead of ~2)."""
 
+EFFORTS = {"standard": COACD_SETTINGS, "fast": dict(mcts_iterations=30, mcts_nodes=10, resolution=500, mcts_max_depth=2)}
+"""CoACD search settings by ``SimConfig.decomposition_effort``. ``fast`` halves the search (a
+completed 20k-face mug at 0.2 / 8 parts: 10.2 -> 4.6 s on 2 cores; 2.1 s after decimating it to
+2,000 faces), for the filter's meshes, which are new every target (docs/sim.md)."""
+
+
+def decimated(mesh, max_faces: int):
+    """``mesh`` reduced to at most ``max_faces`` faces by quadric decimation (open3d; object frame,
+    m), or to twice that when the first result intersects itself, or ``mesh`` itself when neither
+    is clean (edge- and vertex-manifold, closed, not self-intersecting: open3d's ``is_watertight``),
+    when it has no more faces than that, or when ``max_faces`` is 0. Only a clean result may skip
+    CoACD's manifold pre-processing (a self-intersecting one can crash CoACD without it; about a
+    third of the completed meshes at 4,000 faces self-intersect, 1 in 12 at 8,000). Deterministic;
+    a 20k-face completed mug at 4,000 faces moves its surface by at most about 0.5 mm."""
+    if max_faces <= 0 or len(mesh.faces) <= max_faces:
+        return mesh
+    import open3d as o3d  # deferred: needed on a cache miss only
+
+    o3d_mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, dtype=np.float64)),
+                                         o3d.utility.Vector3iVector(np.asarray(mesh.faces, dtype=np.int32)))
+    for n in (max_faces, 2 * max_faces):
+        if n >= len(mesh.faces):
+            break
+        small = o3d_mesh.simplify_quadric_decimation(int(n))
+        if small.is_watertight():
+            return trimesh.Trimesh(np.asarray(small.vertices), np.asarray(small.triangles), process=True)
+    return mesh
+
 
 def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, **coacd_settings) -> list[tuple[np.ndarray, np.ndarray]]:
     """Convex parts [(vertices (V, 3), faces (F, 3)), ...] of a trimesh mesh (object frame, m).
@@ -132,10 +160,17 @@ def valid_parts_file(path: str | Path) -> bool:
     return _CHECKED[key]
 
 
-def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0) -> Path:
+def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, *, faces: int = 0,
+                  effort: str = "standard") -> Path:
     """Path of the cached decomposition OBJ of ``mesh`` (computing it on a miss or when the cached
-    file does not read as a decomposition, ``valid_parts_file``)."""
-    key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed)
+    file does not read as a decomposition, ``valid_parts_file``). ``faces`` > 0: CoACD runs on the
+    mesh decimated to that many faces when that gives a clean mesh (``decimated``; then without
+    CoACD's manifold pre-processing), else on the mesh as it is; ``effort``: a key of ``EFFORTS``. Both are part of the cache key unless
+    at their defaults (so earlier caches stay valid)."""
+    if effort not in EFFORTS:
+        raise FuncGraspError(f"decomposition effort: expected one of {sorted(EFFORTS)}, got {effort!r}")
+    extra = () if (faces, effort) == (0, "standard") else (faces, effort)
+    key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed, *extra)
     path = cache_dir() / "decomp" / f"{key}.obj"
     cached = path.is_file()
     if cached and not valid_parts_file(path):
@@ -143,7 +178,9 @@ def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int 
         cached = False
     if not cached:
         log.info("convex decomposition of a %d-face mesh (cached at %s)", len(mesh.faces), path)
-        write_parts_obj(convex_parts(mesh, threshold, max_hulls, seed), path)
+        small = decimated(mesh, faces)
+        settings = dict(EFFORTS[effort], **({"preprocess_mode": "off"} if small is not mesh else {}))  # a clean decimation
+        write_parts_obj(convex_parts(small, threshold, max_hulls, seed, **settings), path)
     return path
 
 

@@ -133,7 +133,8 @@ def runner_kind() -> str:
 
 def object_spec(mesh, config: SimConfig) -> ObjectSpec:
     """Decompose ``mesh`` (cached) and compute its mass properties for the simulator."""
-    path = simplified(decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls), config.hull_tolerance)
+    path = simplified(decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls, faces=config.decomposition_faces,
+                                    effort=config.decomposition_effort), config.hull_tolerance)
     if mesh.is_watertight and mesh.volume > 1e-9:
         solid = mesh
     else:  # open mesh: mass properties of the convex parts

@@ -64,12 +64,20 @@ class TransferConfig:
     """Fine-tune from the source NSGF weights (False = ablation A2: train from scratch)."""
     width_from_completion: bool = True
     """Geometry-aware width by search on the completed occupancy (False = ablation A1)."""
-    filter_decomposition_threshold: float = 0.2
+    filter_decomposition_threshold: float = 0.15
     """CoACD concavity threshold for the completed mesh in the simulator filter: coarser than the
     evaluation's (sim.decomposition_threshold) because each completed mesh is new (no cache hit)
-    and only as fine as the 64^3 decoder grid; ~3x faster than the default decomposition."""
-    filter_max_hulls: int = 8
+    and only as fine as the 64^3 decoder grid."""
+    filter_max_hulls: int = 12
     """At most this many convex parts for the completed mesh in the simulator filter."""
+    filter_decomposition_faces: int = 4000
+    """The completed mesh is decimated to at most this many faces before its filter decomposition
+    (``sim.decomposition_faces``; 0 = as it is). With the fast search at 0.15 / 12 parts: 4.5 / 3.5 s
+    a cold mug / bowl target instead of 10 / 7 s at 0.2 / 8 undecimated, and the filter's verdicts
+    agree with a fine (0.05 / 32) decomposition of the same mesh 0.966 / 0.977 of the time
+    instead of 0.942 / 0.944 (docs/sim.md)."""
+    filter_decomposition_effort: str = "fast"
+    """CoACD search of the filter's decomposition (``standard`` | ``fast``, ``sim.decomposition_effort``)."""
     filter_open_start: bool = True
     """Filter trials start fully open (as ACRONYM's labels, our calibration and ``evaluate.open_start``
     do) rather than at the transferred width + margin (``false``: the pre-shaped protocol,
@@ -107,6 +115,8 @@ class TransferConfig:
         check(self.verify_top >= 0, "verify_top", "must be >= 0")
         check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
         check(self.filter_max_hulls >= 1, "filter_max_hulls", "must be >= 1")
+        check(self.filter_decomposition_faces == 0 or self.filter_decomposition_faces >= 100, "filter_decomposition_faces", "must be 0 (off) or >= 100")
+        check(self.filter_decomposition_effort in ("standard", "fast"), "filter_decomposition_effort", "must be 'standard' or 'fast'")
         check(all(-180 < r < 180 and r != 0 for r in self.reseat_rolls_deg), "reseat_rolls_deg",
               "angles must be in (-180, 180) and non-zero")
 
@@ -312,7 +322,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     times["s_transfer"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls)
+    filter_config = dataclasses.replace(sim_config, decomposition_threshold=cfg.filter_decomposition_threshold, max_convex_hulls=cfg.filter_max_hulls,
+                                        decomposition_faces=cfg.filter_decomposition_faces, decomposition_effort=cfg.filter_decomposition_effort)
     moved, n_reseated = _reseat(mesh, moved, cfg, filter_config)
     results, ok = _sim_filter(mesh, moved, cfg, filter_config, runner, progress)
     times["s_sim_filter"] = time.perf_counter() - t

@@ -217,3 +217,39 @@ def test_corrupt_cached_decomposition_is_rebuilt(tmp_path, monkeypatch):
     small = simplified(path, 0.0005)
     small.write_bytes(b"v nan nan nan\n")
     assert valid_parts_file(simplified(path, 0.0005))
+
+
+def test_decimation_keeps_the_surface_and_is_deterministic():
+    from fgcore.sim.decompose import decimated
+
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.03)  # 20,480 faces
+    small = decimated(sphere, 2000)
+    assert len(small.faces) <= 2000 and small.is_watertight and abs(small.volume - sphere.volume) < 0.01 * sphere.volume
+    assert np.abs(np.linalg.norm(small.vertices, axis=1) - 0.03).max() < 0.001  # within 1 mm of the sphere
+    assert np.array_equal(decimated(sphere, 2000).vertices, small.vertices)  # same input, same mesh
+    assert decimated(sphere, 0) is sphere and decimated(small, 5000) is small  # off / already small enough
+    crossed = trimesh.util.concatenate([trimesh.creation.box([0.04, 0.01, 0.01]), trimesh.creation.box([0.01, 0.04, 0.01])])
+    crossed = trimesh.Trimesh(*trimesh.remesh.subdivide_to_size(crossed.vertices, crossed.faces, 0.001))
+    assert decimated(crossed, 200) is crossed  # two boxes through each other: never clean, kept as it is
+
+
+def test_decimated_fast_decomposition_has_its_own_cache_entry_and_keeps_the_cavity(tmp_path, monkeypatch):
+    from fgcore.sim.decompose import decomposition, load_parts
+
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path))
+    cup = trimesh.creation.annulus(r_min=0.03, r_max=0.035, height=0.08, sections=256)  # a tube: 2,048 faces, concave
+    cup = trimesh.util.concatenate([cup, trimesh.creation.cylinder(radius=0.035, height=0.005, sections=256)
+                                    .apply_translation([0, 0, -0.0425])])
+    fast = decomposition(cup, 0.2, 8, faces=400, effort="fast")
+    assert fast != decomposition(cup, 0.2, 8, faces=400, effort="standard") != decomposition(cup, 0.2, 8)
+    parts = load_parts(fast)
+    assert 3 <= len(parts) <= 8
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])  # inside the cavity
+    inside = [trimesh.Trimesh(v, f).convex_hull.contains(points).any() for v, f in parts]
+    assert not any(inside)  # the parts never fill the cup's inside
+    with pytest.raises(FuncGraspError, match="effort"):
+        decomposition(cup, 0.2, 8, effort="quick")
+    from fgcore.config import from_dict
+
+    with pytest.raises(FuncGraspError, match="decomposition_effort"):
+        from_dict(SimConfig, {"decomposition_effort": "quick"}, "sim")
