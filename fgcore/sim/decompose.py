@@ -38,8 +38,8 @@ COACD_SETTINGS = dict(mcts_iterations=60, mcts_nodes=10, resolution=1000)
 
 EFFORTS = {"standard": COACD_SETTINGS, "fast": dict(mcts_iterations=30, mcts_nodes=10, resolution=500, mcts_max_depth=2)}
 """CoACD search settings by ``SimConfig.decomposition_effort``. ``fast`` halves the search (a
-completed 20k-face mug at 0.2 / 8 parts: 10.2 -> 4.6 s on 2 cores; 2.1 s after decimating it to
-2,000 faces), for the filter's meshes, which are new every target (docs/sim.md)."""
+completed 20k-face mug at 0.2 / 8 parts: 10.2 -> 4.6 s on 2 cores, a one-off probe of 17 Dec 2026),
+for the filter's meshes, which are new every target (docs/sim.md)."""
 
 
 def decimated(mesh, max_faces: int):

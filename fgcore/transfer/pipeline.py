@@ -72,10 +72,10 @@ class TransferConfig:
     """At most this many convex parts for the completed mesh in the simulator filter."""
     filter_decomposition_faces: int = 4000
     """The completed mesh is decimated to at most this many faces before its filter decomposition
-    (``sim.decomposition_faces``; 0 = as it is). With the fast search at 0.15 / 12 parts: 4.5 / 3.5 s
-    a cold mug / bowl target instead of 10 / 7 s at 0.2 / 8 undecimated, and the filter's verdicts
-    agree with a fine (0.05 / 32) decomposition of the same mesh 0.966 / 0.977 of the time
-    instead of 0.942 / 0.944 (docs/sim.md)."""
+    (``sim.decomposition_faces``; 0 = as it is). With the fast search at 0.15 / 12 parts: 6.1 / 3.3 s
+    a cold mug / bowl target instead of 12.0 / 8.6 s at 0.2 / 8 undecimated, and the filter's verdicts
+    agree with a fine (0.05 / 32) decomposition of the same mesh 0.965 / 0.978 of the time
+    instead of 0.942 / 0.944 (``benchmarks.filter_decomposition``, docs/sim.md)."""
     filter_decomposition_effort: str = "fast"
     """CoACD search of the filter's decomposition (``standard`` | ``fast``, ``sim.decomposition_effort``)."""
     filter_open_start: bool = True
