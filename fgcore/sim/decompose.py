@@ -47,8 +47,8 @@ def decimated(mesh, max_faces: int):
     m), or to twice that when the first result intersects itself, or ``mesh`` itself when neither
     is clean (edge- and vertex-manifold, closed, not self-intersecting: open3d's ``is_watertight``),
     when it has no more faces than that, or when ``max_faces`` is 0. Only a clean result may skip
-    CoACD's manifold pre-processing (a self-intersecting one can crash CoACD without it; about a
-    third of the completed meshes at 4,000 faces self-intersect, 1 in 12 at 8,000). Deterministic;
+    CoACD's manifold pre-processing (a self-intersecting one can crash CoACD without it; of the
+    default profile's 24 mug and bowl completed meshes, 6 are not clean at 4,000 faces, 3 at 8,000). Deterministic;
     a 20k-face completed mug at 4,000 faces moves its surface by at most about 0.5 mm."""
     if max_faces <= 0 or len(mesh.faces) <= max_faces:
         return mesh
