@@ -49,7 +49,8 @@ def decimated(mesh, max_faces: int):
     when it has no more faces than that, or when ``max_faces`` is 0. Only a clean result may skip
     CoACD's manifold pre-processing (a self-intersecting one can crash CoACD without it; of the
     default profile's 24 mug and bowl completed meshes, 6 are not clean at 4,000 faces, 3 at 8,000). Deterministic;
-    a 20k-face completed mug at 4,000 faces moves its surface by at most about 0.5 mm."""
+    at 4,000 faces a completed mug or bowl moved its surface by at most 0.5-0.7 mm (6 meshes, a one-off
+    probe of 17 Dec 2026)."""
     if max_faces <= 0 or len(mesh.faces) <= max_faces:
         return mesh
     import open3d as o3d  # deferred: needed on a cache miss only

@@ -234,19 +234,18 @@ def test_decimation_keeps_the_surface_and_is_deterministic():
 
 
 def test_decimated_fast_decomposition_has_its_own_cache_entry_and_keeps_the_cavity(tmp_path, monkeypatch):
-    from fgcore.sim.decompose import decomposition, load_parts
+    from fgcore.sim.decompose import decimated, decomposition, load_parts
 
     monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path))
     cup = trimesh.creation.annulus(r_min=0.03, r_max=0.035, height=0.08, sections=256)  # a tube: 2,048 faces, concave
-    cup = trimesh.util.concatenate([cup, trimesh.creation.cylinder(radius=0.035, height=0.005, sections=256)
-                                    .apply_translation([0, 0, -0.0425])])
+    assert decimated(cup, 400) is not cup  # decimates clean: CoACD runs on 400 faces without its pre-processing
     fast = decomposition(cup, 0.2, 8, faces=400, effort="fast")
     assert fast != decomposition(cup, 0.2, 8, faces=400, effort="standard") != decomposition(cup, 0.2, 8)
     parts = load_parts(fast)
     assert 3 <= len(parts) <= 8
-    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])  # inside the cavity
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]])  # on the tube's axis, inside its hole
     inside = [trimesh.Trimesh(v, f).convex_hull.contains(points).any() for v, f in parts]
-    assert not any(inside)  # the parts never fill the cup's inside
+    assert not any(inside)  # the parts never fill the tube's hole
     with pytest.raises(FuncGraspError, match="effort"):
         decomposition(cup, 0.2, 8, effort="quick")
     from fgcore.config import from_dict
