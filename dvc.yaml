@@ -95,6 +95,10 @@ stages:
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/render/__init__.py
+      - fgcore/render/camera.py
+      - fgcore/render/config.py
+      - fgcore/render/raycast.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views
@@ -124,6 +128,10 @@ stages:
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/render/__init__.py
+      - fgcore/render/camera.py
+      - fgcore/render/config.py
+      - fgcore/render/raycast.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views
@@ -156,6 +164,10 @@ stages:
       - fgcore/dataset/objects.py
       - fgcore/errors.py
       - fgcore/gripper.py
+      - fgcore/render/__init__.py
+      - fgcore/render/camera.py
+      - fgcore/render/config.py
+      - fgcore/render/raycast.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views
@@ -188,6 +200,10 @@ stages:
       - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
+      - fgcore/render/__init__.py
+      - fgcore/render/camera.py
+      - fgcore/render/config.py
+      - fgcore/render/raycast.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views
@@ -279,6 +295,10 @@ stages:
       - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
+      - fgcore/render/__init__.py
+      - fgcore/render/camera.py
+      - fgcore/render/config.py
+      - fgcore/render/raycast.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.render.raycast import Table, render_depth
 from fgcore.transforms import look_at, make_transform, rotation_about_z
 
 WIDTH, HEIGHT = 320, 240
@@ -46,40 +47,27 @@ class DemoScene:
     K: np.ndarray
 
 
-def raycast(meshes, T_world_cam: np.ndarray, K: np.ndarray = K_DEMO, width: int = WIDTH, height: int = HEIGHT):
-    """Depth (H, W) float32 m (0 = miss) and (H, W) int64 index of the hit mesh (-1 = miss)
-    of world-frame trimeshes seen by an OpenCV camera at ``T_world_cam`` (open3d ray casting)."""
-    import open3d as o3d  # deferred: heavy optional dependency
+DEMO_TABLE = Table(-0.6, 0.6, -0.5, 0.5, floor_z=None)
+"""The demo's table top: z = 0, 1.2 x 1.0 m centred on the world origin, no floor."""
 
-    scene = o3d.t.geometry.RaycastingScene()
-    for m in meshes:
-        scene.add_triangles(o3d.core.Tensor(np.asarray(m.vertices, np.float32)), o3d.core.Tensor(np.asarray(m.faces, np.uint32)))
-    v, u = np.mgrid[0:height, 0:width]
-    d = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones((height, width))], -1).reshape(-1, 3)
-    dirs = d @ np.asarray(T_world_cam)[:3, :3].T  # z component 1 in the camera: t_hit is the depth
-    rays = np.concatenate([np.broadcast_to(T_world_cam[:3, 3], dirs.shape), dirs], 1).astype(np.float32)
-    ans = scene.cast_rays(o3d.core.Tensor(rays))
-    t = ans["t_hit"].numpy().reshape(height, width)
-    geo = ans["geometry_ids"].numpy().reshape(height, width).astype(np.int64)
-    hit = np.isfinite(t)
-    return np.where(hit, t, 0).astype(np.float32), np.where(hit, geo, -1)
+
+def render(mesh, T_world_obj: np.ndarray, T_world_cam: np.ndarray, K: np.ndarray = K_DEMO, width: int = WIDTH,
+           height: int = HEIGHT) -> tuple[np.ndarray, np.ndarray]:
+    """Depth (H, W) float32 m (0 = miss) and object mask (H, W) bool of the canonical ``mesh`` at
+    ``T_world_obj`` on ``DEMO_TABLE``, seen by an OpenCV camera at ``T_world_cam``: the render
+    stage's ray caster (``fgcore.render.raycast.render_depth``), without its sensor noise."""
+    return render_depth(mesh, K, width, height, T_world_cam, T_world_obj, table=DEMO_TABLE)
 
 
 def demo_scene(category: str = "mug", seed: int = 987654, yaw: float = 0.7) -> DemoScene:
     """The object (canonical, upright, yawed by ``yaw`` rad) on a 1.2 x 1.0 m table seen from above-front."""
-    import trimesh  # deferred: heavy optional dependency
-
     mesh = _procedural().generate(category, np.random.default_rng(seed)).mesh
     T_world_obj = make_transform(rotation_about_z(yaw), [0.02, -0.01, -mesh.bounds[0, 2]])
-    placed = mesh.copy()
-    placed.apply_transform(T_world_obj)
-    table = trimesh.creation.box([1.2, 1.0, 0.02])
-    table.apply_translation([0, 0, -0.01])
     h = float(mesh.extents[2])
     d = 0.35 + 1.2 * float(np.linalg.norm(mesh.extents))
     T_world_cam = look_at(np.array([0.02, -0.01, 0.0]) + d * np.array([0.72, -0.31, 0.62]), [0.02, -0.01, 0.45 * h])
-    depth, geo = raycast([table, placed], T_world_cam)
-    return DemoScene(mesh, T_world_obj, T_world_cam, depth, geo == 1, K_DEMO.copy())
+    depth, mask = render(mesh, T_world_obj, T_world_cam)
+    return DemoScene(mesh, T_world_obj, T_world_cam, depth, mask, K_DEMO.copy())
 
 
 def write_demo(folder: str | Path, scene: DemoScene) -> dict[str, Path]:

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import trimesh
 import yaml
 from PIL import Image
 
 from fgcore.errors import FuncGraspError
-from fgcore.predict_demo import HEIGHT, K_DEMO, WIDTH, demo_scene, raycast
+from fgcore.predict_demo import DEMO_TABLE, HEIGHT, K_DEMO, WIDTH, demo_scene
 from fgcore.predict import Bundle, Observation, PredictConfig, load_T_world_cam, load_settings, observe
+from fgcore.render.raycast import table_depth
 from fgcore.transforms import invert
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -191,9 +191,7 @@ def test_bad_observations(scene, tmp_path):
     n = write_files(tmp_path / "nan", np.full_like(depth, np.nan))
     _err(lambda: observe(Observation(**n), cfg), "no valid pixel")
     # no object on the table: the table alone
-    table = trimesh.creation.box([1.2, 1.0, 0.02])
-    table.apply_translation([0, 0, -0.01])
-    d_empty, _ = raycast([table], T_wc)
+    d_empty = table_depth(K, W, H, T_wc, DEMO_TABLE)
     t = write_files(tmp_path / "table", d_empty)
     _err(lambda: observe(Observation(**t), cfg), "no object found")
     # images of different sizes: mask vs depth

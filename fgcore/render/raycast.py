@@ -222,6 +222,14 @@ def render_depth(
     return finalize_depth(hits.depth, min_range, max_range), hits.is_object
 
 
+def table_depth(K: np.ndarray, width: int, height: int, T_world_cam: np.ndarray, table: Table = Table(), *,
+                min_range: float = 0.0, max_range: float = float("inf")) -> np.ndarray:
+    """(H, W) float32 z-depth (m) of the table and floor alone, 0 = no return: a scene without an object."""
+    xu, yv = pixel_directions(K, width, height)
+    depth, _ = _planes(xu, yv, np.asarray(T_world_cam, dtype=np.float64), table)
+    return finalize_depth(depth, min_range, max_range)
+
+
 def finalize_depth(depth: np.ndarray, min_range: float, max_range: float) -> np.ndarray:
     """(H, W) z-depth with inf misses -> float32 with 0 for no return (miss or out of range)."""
     ok = np.isfinite(depth) & (depth >= min_range) & (depth <= max_range)

@@ -9,6 +9,9 @@ import trimesh
 
 from fgcore.geometry import pose as gpose
 from fgcore.geometry import synth
+from fgcore.render.camera import object_on_table
+from fgcore.render.raycast import render_depth
+from fgcore.transforms import look_at
 
 
 class OraclePose(torch.nn.Module):
@@ -51,9 +54,9 @@ def sphere_mesh() -> trimesh.Trimesh:
 @pytest.fixture(scope="session")
 def sphere_view(sphere_mesh):
     K = synth.intrinsics(320, 240)
-    T_world_obj = synth.upright_pose(sphere_mesh, 0.3)
-    T_world_cam = synth.tf.look_at(np.array([0.35, -0.2, 0.3]), T_world_obj[:3, 3])
-    depth, mask = synth.render_depth(sphere_mesh, K, 320, 240, T_world_cam, T_world_obj)
+    T_world_obj = object_on_table(sphere_mesh.bounds, 0.3, np.zeros(2))
+    T_world_cam = look_at(np.array([0.35, -0.2, 0.3]), T_world_obj[:3, 3])
+    depth, mask = render_depth(sphere_mesh, K, 320, 240, T_world_cam, T_world_obj, table=None)
     from fgcore.views import View
 
     return View(view_id="sphere/0", depth=depth, K=K, T_world_cam=T_world_cam, mask=mask, T_world_obj=T_world_obj,

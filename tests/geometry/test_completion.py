@@ -7,14 +7,14 @@ import torch
 import trimesh
 
 from fgcore import transforms as tf
+from fgcore.dataset import procedural
 from fgcore.geometry import completion as comp
-from fgcore.geometry import synth
 from fgcore.geometry.metrics import occupancy_of_mesh
 from fgcore.geometry.tsdf import voxel_centres
 
 
 def test_target_occupancy_matches_mesh_and_follows_the_pose():
-    m = synth.procedural_shape("mug", np.random.default_rng(0))
+    m = procedural.generate("mug", np.random.default_rng(0)).mesh
     s = float(np.linalg.norm(m.extents))
     fine = comp.fine_occupancy(m, s, 64)
     T = tf.make_transform(tf.rotation_about_z(0.3), [0.1, 0.0, 0.5])
@@ -49,7 +49,7 @@ def test_object_points_labels_are_exact_and_near_the_surface():
     assert clear.sum() > 3500 and np.array_equal(inside[clear].astype(bool), r[clear] < 0.04)
     assert np.abs(pts[3000:]).max() <= 0.5
     # on a thin-walled mug the near-surface points straddle the walls
-    m = synth.procedural_shape("mug", np.random.default_rng(1))
+    m = procedural.generate("mug", np.random.default_rng(1)).mesh
     _, inside_m = comp.object_points(m, float(np.linalg.norm(m.extents)), np.random.default_rng(0), n_near=3000, n_uniform=1000)
     assert 0.2 < inside_m[:3000].mean() < 0.8
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from fgcore.dataset import procedural
+from fgcore.geometry import synth
 from fgcore.geometry.field import ShapeField
 from fgcore.geometry.tsdf import voxel_centres
 
@@ -62,11 +64,9 @@ def test_save_load_round_trip_is_byte_identical(tmp_path):
 
 
 def test_from_mesh_uses_the_true_frame():
-    from fgcore.geometry import synth
-
     from .conftest import HullCompletion
 
-    m = synth.procedural_shape("bowl", np.random.default_rng(0))
+    m = procedural.generate("bowl", np.random.default_rng(0)).mesh
     f = ShapeField.from_mesh(m, HullCompletion(), np.random.default_rng(1), n_views=2, width=160, height=120,
                              K=synth.intrinsics(160, 120))
     assert np.array_equal(f.T_cam_obj, np.eye(4)) and abs(f.scale - np.linalg.norm(m.extents)) < 1e-12

@@ -6,6 +6,7 @@ import numpy as np
 import torch
 
 from fgcore import transforms as tf
+from fgcore.dataset import procedural
 from fgcore.geometry import pose as gp
 from fgcore.geometry import synth
 
@@ -58,7 +59,7 @@ def test_short_training_learns_the_up_axis():
     """A few hundred steps on rendered bottles already beat the trivial up-axis guess."""
     torch.set_num_threads(1)
     rng = np.random.default_rng(0)
-    meshes = [synth.procedural_shape("bottle", rng) for _ in range(3)]
+    meshes = [procedural.generate("bottle", rng).mesh for _ in range(3)]
     samples = []
     for m in meshes:
         for _ in range(6):

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from fgcore.render.raycast import ObjectRaycaster, Table, project_box, raycast_view, render_depth
+from fgcore.render.raycast import ObjectRaycaster, Table, project_box, raycast_view, render_depth, table_depth
 from fgcore.transforms import apply, invert, look_at, make_transform, rotation_about_z
 from fgcore.views import View
 
@@ -70,6 +70,19 @@ def test_finite_table_and_ranges():
     assert (depth_far[mask] > 0).all() and (depth_far[~mask] == 0).all()
     depth_none, mask_none = render_depth(box, K, W, H, T_wc, T_wo, table=None)
     assert np.array_equal(mask_none, mask) and (depth_none[~mask] == 0).all()
+
+
+def test_table_depth_is_the_scene_without_its_object():
+    box = trimesh.creation.box((0.05, 0.05, 0.05))
+    T_wo = make_transform(np.eye(3), [0.01, 0, 0.025])
+    T_wc = look_at([0.4, -0.3, 0.5], [0, 0, 0])
+    depth, mask = render_depth(box, K, W, H, T_wc, T_wo)
+    empty = table_depth(K, W, H, T_wc)
+    assert empty.dtype == np.float32 and np.array_equal(empty[~mask], depth[~mask])
+    assert (empty[mask] > depth[mask]).all()  # behind the box: the table
+    small = Table(-0.05, 0.05, -0.05, 0.05, floor_z=None)
+    top = table_depth(K, W, H, look_at([0.0, 0.0, 0.8], [0, 0, 0], up=(0, 1, 0)), small, max_range=0.79)
+    assert not top.any()  # straight down onto the table at 0.8 m, beyond max_range: no return
 
 
 def test_roi_cast_equals_full_cast():
