@@ -80,6 +80,8 @@ stages:
       - gripper
     outs:
       - artifacts/annotate_source/${item.category}
+    metrics:
+      - artifacts/annotate_source/${item.category}.metrics.json
   train_pose:
     matrix:
       category: ${base.categories}
@@ -112,6 +114,11 @@ stages:
       - train_pose
     outs:
       - artifacts/train_pose/${item.category}
+    metrics:
+      - artifacts/train_pose/${item.category}.metrics.json
+    plots:
+      - artifacts/train_pose/${item.category}.curves:
+          x: step
   train_completion:
     matrix:
       category: ${base.categories}
@@ -145,6 +152,11 @@ stages:
       - train_completion
     outs:
       - artifacts/train_completion/${item.category}
+    metrics:
+      - artifacts/train_completion/${item.category}.metrics.json
+    plots:
+      - artifacts/train_completion/${item.category}.curves:
+          x: step
   infer_geometry:
     matrix:
       category: ${base.categories}
@@ -180,6 +192,8 @@ stages:
       - infer_geometry
     outs:
       - artifacts/infer_geometry/${item.category}
+    metrics:
+      - artifacts/infer_geometry/${item.category}.metrics.json
   fit_source:
     matrix:
       category: ${base.categories}
@@ -217,6 +231,12 @@ stages:
       - gripper
     outs:
       - artifacts/fit_source/${item.category}
+    metrics:
+      - artifacts/fit_source/${item.category}.metrics.json
+    plots:
+      - artifacts/fit_source/${item.category}.history.csv:
+          x: iteration
+          y: total
   fit_primitives:
     matrix:
       category: ${base.categories}
@@ -242,6 +262,8 @@ stages:
       - fit_primitives
     outs:
       - artifacts/fit_primitives/${item.category}
+    metrics:
+      - artifacts/fit_primitives/${item.category}.metrics.json
   train_segmentation:
     matrix:
       category: ${base.categories}
@@ -268,6 +290,11 @@ stages:
       - train_segmentation
     outs:
       - artifacts/train_segmentation/${item.category}
+    metrics:
+      - artifacts/train_segmentation/${item.category}.metrics.json
+    plots:
+      - artifacts/train_segmentation/${item.category}.curves:
+          x: step
   transfer:
     matrix:
       category: ${base.categories}
@@ -312,6 +339,8 @@ stages:
       - gripper
     outs:
       - artifacts/transfer/${item.category}
+    metrics:
+      - artifacts/transfer/${item.category}.metrics.json
   evaluate:
     cmd: funcgrasp evaluate
     deps:
@@ -363,55 +392,9 @@ stages:
           template: bar_horizontal
           x: grasps_per_object
           y: category
+# Each matrix stage declares its own metrics and plots beside its category folder
+# (artifacts/<stage>/<category>.metrics.json, .curves/, .history.csv: fgcore.artifacts.SIDECARS),
+# so no category is named here.
 metrics:
   - artifacts/augment/metrics.json
   - artifacts/render/metrics.json
-  - artifacts/annotate_source/mug/metrics.json
-  - artifacts/annotate_source/bowl/metrics.json
-  - artifacts/annotate_source/bottle/metrics.json
-  - artifacts/train_pose/mug/metrics.json
-  - artifacts/train_pose/bowl/metrics.json
-  - artifacts/train_pose/bottle/metrics.json
-  - artifacts/train_completion/mug/metrics.json
-  - artifacts/train_completion/bowl/metrics.json
-  - artifacts/train_completion/bottle/metrics.json
-  - artifacts/infer_geometry/mug/metrics.json
-  - artifacts/infer_geometry/bowl/metrics.json
-  - artifacts/infer_geometry/bottle/metrics.json
-  - artifacts/fit_source/mug/metrics.json
-  - artifacts/fit_source/bowl/metrics.json
-  - artifacts/fit_source/bottle/metrics.json
-  - artifacts/fit_primitives/mug/metrics.json
-  - artifacts/fit_primitives/bowl/metrics.json
-  - artifacts/fit_primitives/bottle/metrics.json
-  - artifacts/train_segmentation/mug/metrics.json
-  - artifacts/train_segmentation/bowl/metrics.json
-  - artifacts/train_segmentation/bottle/metrics.json
-plots:
-  - artifacts/train_pose/mug/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_pose/bowl/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_pose/bottle/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_completion/mug/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_completion/bowl/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_completion/bottle/dvclive/plots/metrics:
-      x: step
-  - artifacts/fit_source/mug/history.csv:
-      x: iteration
-      y: total
-  - artifacts/fit_source/bowl/history.csv:
-      x: iteration
-      y: total
-  - artifacts/fit_source/bottle/history.csv:
-      x: iteration
-      y: total
-  - artifacts/train_segmentation/mug/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_segmentation/bowl/dvclive/plots/metrics:
-      x: step
-  - artifacts/train_segmentation/bottle/dvclive/plots/metrics:
-      x: step

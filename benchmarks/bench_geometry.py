@@ -76,7 +76,7 @@ def bench_category(category: str, n_objects: int, reuse: bool, acronym: Path | N
         res = {"category": category, "source": "pipeline artifacts (augment, render, train_pose, train_completion)",
                "n_test_objects": len(te)}
         for st in ("train_pose", "train_completion"):
-            m = json.loads((art / st / category / "metrics.json").read_text())
+            m = json.loads((art / st / f"{category}.metrics.json").read_text())
             res[st] = {"wall_s": m["train_seconds"] + m["data_seconds"], "train_s": m["train_seconds"], "data_s": m["data_seconds"],
                        "cpu_s": None, "metrics": m}
     else:

@@ -7,7 +7,7 @@ the pose PointNet at the default profile's sizes (``params.yaml``), the FLOPs of
 backward (``torch.utils.flop_counter``) and the measured step time: achieved GFLOP/s and its
 ratio to the peak, for the models' math alone (random inputs of the right shapes, Adam step
 included) and for the stages' own loops (their last run's ``train_seconds`` in
-``artifacts/<stage>/<c>/metrics.json``: real data, batch assembly included, which
+``artifacts/<stage>/<c>.metrics.json``: real data, batch assembly included, which
 ``benchmarks/profile_stages.py`` shows per function). On 17 Dec 2026 the completion step ran
 about 2x slower on random inputs than in the stage on real TSDFs (not explained; denormals
 ruled out with ``torch.set_flush_denormal``), so the stage figures are the ones to read.
@@ -95,13 +95,13 @@ def pose_step(batch: int, n_points: int, width: int):
 
 
 def stage_rates(stage: str, iterations: int) -> dict:
-    """{category: training iterations per second} from ``artifacts/<stage>/<c>/metrics.json``
+    """{category: training iterations per second} from ``artifacts/<stage>/<c>.metrics.json``
     (``train_seconds``, written by the last run of the stage); {} when absent."""
     out = {}
-    for m in sorted((ROOT / "artifacts" / stage).glob("*/metrics.json")):
+    for m in sorted((ROOT / "artifacts" / stage).glob("*.metrics.json")):
         sec = json.loads(m.read_text()).get("train_seconds")
         if sec:
-            out[m.parent.name] = iterations / sec
+            out[m.name.removesuffix(".metrics.json")] = iterations / sec
     return out
 
 

@@ -125,7 +125,7 @@ def paper_projection(rate_per_cpu: float, efficiency: float, cores_per_machine: 
     category (params/paper.yaml, the split rule of ``split_base_shapes``); evaluate scores every
     grasp (``max_scored: 0``), so its trials per object are the default run's grasps per object
     summed over methods and modes (artifacts/evaluate/metrics.json); transfer's filter simulates
-    each transferred grasp plus ``verify_top`` (artifacts/transfer/*/metrics.json). Hours =
+    each transferred grasp plus ``verify_top`` (artifacts/transfer/*.metrics.json). Hours =
     trials / (N x cores x rate_per_cpu x efficiency), with the rate and the 2-node efficiency
     measured here. Decompositions (on the driver), training and rendering are not included.
     """
@@ -139,7 +139,7 @@ def paper_projection(rate_per_cpu: float, efficiency: float, cores_per_machine: 
     n_test = sum(int(round(paper["augment"].get("test_fraction", 0.2) * n)) * VARIANTS[c] for c, n in paper["augment"]["n_base"].items())
     ev = json.loads((ROOT / "artifacts" / "evaluate" / "metrics.json").read_text())
     per_object = sum(mode["avg"]["grasps_per_object"] for method in ev.values() for mode in method.values())
-    tr = [json.loads(p.read_text()) for p in sorted((ROOT / "artifacts" / "transfer").glob("*/metrics.json"))]
+    tr = [json.loads(p.read_text()) for p in sorted((ROOT / "artifacts" / "transfer").glob("*.metrics.json"))]
     verify = yaml.safe_load((ROOT / "params.yaml").read_text())["transfer"]["verify_top"]
     per_target = float(np.mean([m["mean_n_transferred"] for m in tr])) + verify
     trials = n_test * (per_object + per_target)

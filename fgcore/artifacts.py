@@ -116,13 +116,48 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             tmp_path.unlink()
 
 
+SIDECARS: Mapping[str, str] = {"metrics.json": "metrics.json", "history.csv": "history.csv",
+                                "dvclive/plots/metrics": "curves"}
+"""Members of a per-category output folder that are kept *beside* it, as ``<folder>.<name>``
+(``artifacts/train_pose/mug.metrics.json``, ``mug.curves/``): DVC reads a stage's metrics and
+plots only from outputs of their own, and an output may not lie inside another (the folder), so a
+matrix stage declares ``${item.category}.metrics.json`` / ``.curves`` / ``.history.csv`` in
+dvc.yaml and dvc.yaml names no category."""
+
+
+def beside(folder: str | Path, name: str) -> Path:
+    """The sidecar ``name`` of an output ``folder``: ``<parent>/<folder name>.<name>``."""
+    folder = Path(folder)
+    return folder.with_name(f"{folder.name}.{name}")
+
+
+def _move_beside(tmp: Path, path: Path, sidecars: Mapping[str, str]) -> None:
+    """Move each member of ``tmp`` named in ``sidecars`` to ``beside(path, name)``, replacing the
+    old one (an old sidecar whose member was not written is removed, so none is stale)."""
+    for member, name in sidecars.items():
+        src, dst = tmp / member, beside(path, name)
+        if dst.is_dir() and not dst.is_symlink():
+            shutil.rmtree(dst)
+        elif dst.exists() or dst.is_symlink():
+            dst.unlink()
+        if src.exists():
+            os.replace(src, dst)
+            for parent in src.parents:  # drop the folders the move emptied (dvclive/plots)
+                if parent == tmp or any(parent.iterdir()):
+                    break
+                parent.rmdir()
+
+
 @contextlib.contextmanager
-def atomic_dir(path: str | Path) -> Iterator[Path]:
+def atomic_dir(path: str | Path, sidecars: Mapping[str, str] | None = None) -> Iterator[Path]:
     """Yield a fresh temporary directory beside ``path``; on success it replaces ``path`` whole.
 
     Use for a stage's output folder: a killed stage leaves the previous folder (or none), never a
     mix, and its temporary folder is removed by the next run. On an exception the temporary
     directory is removed. The folder's mode is 0777 less the umask (not ``mkdtemp``'s 0700).
+    ``sidecars`` ({member: name}, e.g. ``SIDECARS``): members written into the temporary folder
+    that end up beside ``path`` instead (``beside(path, name)``), moved there just before the
+    folder (a stage killed between the two has no complete output, and DVC reruns it).
     """
     path = Path(path)
     if path.exists() and not path.is_dir():
@@ -133,6 +168,7 @@ def atomic_dir(path: str | Path) -> Iterator[Path]:
     try:
         os.chmod(tmp, 0o777 & ~_umask())
         yield tmp
+        _move_beside(tmp, path, sidecars or {})
         if path.exists():
             old = path.with_name(f".{path.name}.old")
             if old.exists():

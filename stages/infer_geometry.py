@@ -17,7 +17,7 @@ def main(
     """Make artifacts/infer_geometry/<category>: geometry.parquet, meshes/, fields/, scene.mcap, completion.png, metrics.json."""
     from pathlib import Path
 
-    from fgcore.artifacts import atomic_dir, require
+    from fgcore.artifacts import SIDECARS, atomic_dir, require
     from fgcore.config import load_stage
     from fgcore.geometry.config import InferGeometryConfig, TrainCompletionConfig
     from fgcore.geometry.infer import run_stage
@@ -29,5 +29,5 @@ def main(
     comp_path = require(Path(models) / "train_completion" / category / "model.pt", "train_completion")
     require(objects, "augment"), require(views, "render")
     final = Path(out) / category
-    with atomic_dir(final) as tmp:
+    with atomic_dir(final, SIDECARS) as tmp:
         run_stage(base, cfg, comp_cfg, category, objects, views, pose_path, comp_path, tmp, final, root=root)

@@ -17,7 +17,7 @@ def main(
     """Make artifacts/train_completion/<category>: model.pt, metrics.json (test split), dvclive/."""
     from pathlib import Path
 
-    from fgcore.artifacts import atomic_dir, require
+    from fgcore.artifacts import SIDECARS, atomic_dir, require
     from fgcore.config import load_stage
     from fgcore.geometry.config import TrainCompletionConfig
     from fgcore.geometry.train import run_train_completion
@@ -26,5 +26,5 @@ def main(
     base.category(category)  # an unknown name is a one-line error naming the registry
     pose_path = require(pose_model.format(category=category), "train_pose")
     require(objects, "augment"), require(views, "render")
-    with atomic_dir(Path(out) / category) as tmp:
+    with atomic_dir(Path(out) / category, SIDECARS) as tmp:
         run_train_completion(base, cfg, category, objects, views, pose_path, tmp, root=root)

@@ -16,7 +16,7 @@ def main(
     """Make artifacts/train_pose/<category>: model.pt, metrics.json (test split), dvclive/."""
     from pathlib import Path
 
-    from fgcore.artifacts import atomic_dir, require
+    from fgcore.artifacts import SIDECARS, atomic_dir, require
     from fgcore.config import load_stage
     from fgcore.geometry.config import TrainPoseConfig
     from fgcore.geometry.train import run_train_pose
@@ -24,5 +24,5 @@ def main(
     base, cfg = load_stage(params, "train_pose", TrainPoseConfig)
     base.category(category)  # an unknown name is a one-line error naming the registry
     require(objects, "augment"), require(views, "render")
-    with atomic_dir(Path(out) / category) as tmp:
+    with atomic_dir(Path(out) / category, SIDECARS) as tmp:
         run_train_pose(base, cfg, category, objects, views, tmp, root=root)

@@ -8,9 +8,11 @@ import pytest
 
 from fgcore.artifacts import (
     POSE_TYPE,
+    SIDECARS,
     arrow_to_poses,
     atomic_dir,
     atomic_path,
+    beside,
     poses_to_arrow,
     read_json,
     read_table,
@@ -71,6 +73,30 @@ def test_atomic_dir_replaces_whole(tmp_path):
         (d / "c").write_text("3")
     assert sorted(p.name for p in out.iterdir()) == ["c"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["stage"]
+
+
+def test_sidecars_end_beside_the_folder_and_never_go_stale(tmp_path):
+    out = tmp_path / "train_pose" / "mug"
+    with atomic_dir(out, SIDECARS) as d:
+        write_json({"loss": 1.0}, d / "metrics.json")
+        (d / "dvclive" / "plots" / "metrics" / "train").mkdir(parents=True)
+        (d / "dvclive" / "plots" / "metrics" / "train" / "loss.tsv").write_text("step\tloss\n0\t1.0\n")
+        write_json({"summary": 1}, d / "dvclive" / "metrics.json")
+        (d / "model.pt").write_text("m")
+    assert beside(out, "metrics.json") == tmp_path / "train_pose" / "mug.metrics.json"
+    assert read_json(beside(out, "metrics.json")) == {"loss": 1.0}
+    assert (beside(out, "curves") / "train" / "loss.tsv").is_file()
+    assert sorted(p.name for p in out.rglob("*")) == ["dvclive", "metrics.json", "model.pt"]  # dvclive/plots emptied, removed
+    assert sorted(p.name for p in out.parent.iterdir()) == ["mug", "mug.curves", "mug.metrics.json"]
+    with atomic_dir(out, SIDECARS) as d:  # a rerun without curves removes the old ones
+        write_json({"loss": 0.5}, d / "metrics.json")
+    assert read_json(beside(out, "metrics.json")) == {"loss": 0.5}
+    assert sorted(p.name for p in out.parent.iterdir()) == ["mug", "mug.metrics.json"]
+    with pytest.raises(RuntimeError):  # a failed run leaves the previous sidecars and folder
+        with atomic_dir(out, SIDECARS) as d:
+            write_json({"loss": 9.0}, d / "metrics.json")
+            raise RuntimeError("killed")
+    assert read_json(beside(out, "metrics.json")) == {"loss": 0.5}
 
 
 def test_json_round_trip(tmp_path):

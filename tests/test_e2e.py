@@ -142,3 +142,11 @@ def test_a_new_category_runs_end_to_end(new_category_project):
         assert (a / rel).is_file(), rel
     m = json.loads((a / "evaluate" / "metrics.json").read_text())
     assert "can" in m["funcgrasp"]["executed"] and m["funcgrasp"]["executed"]["can"]["objects"] >= 1
+    # dvc.yaml names no category: each matrix stage's metrics (beside its folder) reach `dvc metrics show`
+    env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
+    res = subprocess.run([str(Path(sys.executable).parent / "dvc"), "metrics", "show", "--json"], cwd=new_category_project,
+                         env=env, capture_output=True, text=True, check=True)
+    shown = set(json.loads(res.stdout)[""]["data"])
+    for stage in ("annotate_source", "train_pose", "train_completion", "infer_geometry", "fit_source", "fit_primitives",
+                  "train_segmentation", "transfer"):
+        assert f"artifacts/{stage}/can.metrics.json" in shown, (stage, sorted(shown))

@@ -26,7 +26,7 @@ import numpy as np
 
 from fgcore import gripper
 from fgcore.acronym import load_acronym_mesh, read_acronym, write_acronym_h5
-from fgcore.artifacts import atomic_dir, write_json
+from fgcore.artifacts import SIDECARS, atomic_dir, write_json
 from fgcore.config import BaseConfig, check, rng
 from fgcore.dataset.canonical import canonicalize_as
 from fgcore.dataset.objects import accepted, load_mesh, read_objects
@@ -140,7 +140,7 @@ def write_source(labels: SourceLabels, category: str, out_dir: str | Path, cfg: 
     volume = float(abs(L.mesh.volume)) if L.mesh.is_watertight else float(L.mesh.convex_hull.volume)
     mass = max(sim.min_mass, volume * sim.density)  # as the simulator's (fgcore.sim.runner.object_spec)
     com = np.asarray(L.mesh.center_mass if L.mesh.is_watertight else L.mesh.bounds.mean(axis=0), dtype=np.float64)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, SIDECARS) as tmp:
         table = make_grasps_table(
             L.T_obj_gripper, L.widths, object_id=L.object_id, origin=L.origin, success=L.success.tolist(),
             failure_reason=[None if s else r for s, r in zip(L.success, L.reasons)],

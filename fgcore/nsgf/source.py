@@ -25,7 +25,7 @@ import pyarrow as pa
 import torch
 from sklearn.metrics import roc_auc_score
 
-from fgcore.artifacts import atomic_dir, require, write_json
+from fgcore.artifacts import SIDECARS, atomic_dir, require, write_json
 from fgcore.config import BaseConfig, check, rng as make_rng, stage_seed
 from fgcore.dataset.objects import load_mesh
 from fgcore.errors import FuncGraspError
@@ -334,7 +334,7 @@ def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.ran
 
 def write_source_fit(fit: SourceFit, out_dir: str | Path, cfg: FitSourceConfig, category: str) -> Path:
     """Write nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap (atomic dir)."""
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, SIDECARS) as tmp:
         save_nsgf(fit.model, tmp / "nsgf.pt", {"category": category, "object_id": fit.metrics.get("object_id"),
                                                "scale": float(np.linalg.norm(fit.mesh.extents)), "geometry": cfg.geometry})
         write_grasps(fit.grasps, tmp / "grasps.parquet")

@@ -22,6 +22,7 @@ import torch
 from tqdm import tqdm
 
 from fgcore.artifacts import (
+    SIDECARS,
     atomic_dir,
     fixed_list_to_numpy,
     read_table,
@@ -305,7 +306,7 @@ def _write_fit(out_dir, decoder, cfg: FitPrimitivesConfig, train_ids, train_lat,
                category: str) -> None:
     """Write decoder.pt, the three tables, metrics.json and primitives.png (of ``shown``) atomically."""
     labels_table, prim_table, shapes_table = tables
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, SIDECARS) as tmp:
         M.save_decoder(tmp / "decoder.pt", decoder, cfg, train_ids, train_lat)
         write_table(labels_table, LABELS_SCHEMA, tmp / "labels.parquet")
         write_table(prim_table, PRIMITIVES_SCHEMA, tmp / "primitives.parquet")
@@ -368,7 +369,7 @@ def train_category(
     n_labels = int(len(next(iter(data["sphere_centres"].values()))))
     spec = SegNetSpec(n_labels=n_labels, width=cfg.width, k=cfg.k, n_points=cfg.n_points, bandwidth=cfg.bandwidth)
     seed = stage_seed(base, "train_segmentation", category)
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, SIDECARS) as tmp:
         live = Live(str(tmp / "dvclive"), save_dvc_exp=False, dvcyaml=None, report=None)
 
         def callback(step: int, loss: float, model) -> None:

@@ -27,7 +27,7 @@ import torch
 import trimesh
 from tqdm import tqdm
 
-from fgcore.artifacts import POSE_TYPE, atomic_dir, poses_to_arrow, read_table, require, safe_name, write_json, write_table
+from fgcore.artifacts import POSE_TYPE, SIDECARS, atomic_dir, poses_to_arrow, read_table, require, safe_name, write_json, write_table
 from fgcore.baselines.antipodal_cloud import AntipodalCloudConfig, sample_antipodal_cloud
 from fgcore.config import BaseConfig, rng as make_rng
 from fgcore.dataset.objects import load_mesh
@@ -210,7 +210,7 @@ def run_transfer(base: BaseConfig, cfg: TransferConfig, sim_config, category: st
 def _write_transfer(out_dir: Path, category: str, targets: list[dict], outcomes, source) -> dict:
     """Write every target's outputs in target order, then targets.parquet and metrics.json (atomic dir) -> metrics."""
     rows, stats_all = [], []
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, SIDECARS) as tmp:
         scene = SceneWriter(tmp / "scene.mcap", metadata={"category": category, "frame": "estimated canonical object frame"})
         for k, (row, out) in enumerate(tqdm(zip(targets, outcomes), total=len(targets), desc=f"transfer {category}", unit="target")):
             record, stats = _write_target(tmp, scene, k, row, out, category, source)

@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from fgcore.acronym import read_acronym
-from fgcore.artifacts import read_json, vectors_to_arrow, write_table
+from fgcore.artifacts import beside, read_json, vectors_to_arrow, write_table
 from fgcore.categories import BUILTIN
 from fgcore.config import BaseConfig
 from fgcore.errors import FuncGraspError
@@ -46,16 +46,18 @@ def test_procedural_source_artifacts_deterministic(tmp_path):
         dirs.append(write_source(labels, "mug", tmp_path / f"out{k}" / "mug", cfg, SimConfig()))
     d = dirs[0]
     names = {p.name for p in d.iterdir()}
-    assert names == {"source_grasps.parquet", "source.h5", "mesh.ply", "metrics.json", "grasps.png", "grasps.mcap"}
+    assert names == {"source_grasps.parquet", "source.h5", "mesh.ply", "grasps.png", "grasps.mcap"}
+    assert not (d / "metrics.json").exists()  # kept beside the folder, where DVC reads it (SIDECARS)
     table = read_grasps(d / "source_grasps.parquet")
     T, w = poses_and_widths(table)
     h5 = read_acronym(d / "source.h5")
     np.testing.assert_array_equal(h5.transforms, T)
     np.testing.assert_array_equal(h5.success, np.array(table.column("success").to_pylist()))
-    m = read_json(d / "metrics.json")
+    m = read_json(beside(d, "metrics.json"))
     assert m["n_grasps"] == 16 and 0.5 < m["success_rate"] <= 1.0  # a 6 cm cylinder is easy
-    for name in ("source_grasps.parquet", "source.h5", "metrics.json", "grasps.mcap"):
+    for name in ("source_grasps.parquet", "source.h5", "grasps.mcap"):
         assert (d / name).read_bytes() == (dirs[1] / name).read_bytes(), name
+    assert beside(d, "metrics.json").read_bytes() == beside(dirs[1], "metrics.json").read_bytes()
 
 
 def test_missing_category_object_is_one_line_error(tmp_path):

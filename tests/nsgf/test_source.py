@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import yaml
 
+from fgcore.artifacts import beside
 from fgcore.config import BaseConfig, from_dict
 from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table, read_grasps, write_grasps
@@ -122,12 +123,15 @@ def test_stage_writes_deterministic_artifacts_and_fails_cleanly(tmp_path, cylind
     assert r1.returncode == 0, r1.stderr[-2000:]
     r2 = _stage(tmp_path, tmp_path / "src", tmp_path / "out2")
     assert r2.returncode == 0, r2.stderr[-2000:]
-    names = ["nsgf.pt", "field.npz", "grasps.parquet", "metrics.json", "history.csv", "field.png", "field.mcap"]
+    names = ["nsgf.pt", "field.npz", "grasps.parquet", "field.png", "field.mcap"]
     for n in names:
         assert (tmp_path / "out1" / "mug" / n).is_file(), n
-    for n in ["nsgf.pt", "field.npz", "grasps.parquet", "history.csv", "field.mcap"]:
+    for n in ["nsgf.pt", "field.npz", "grasps.parquet", "field.mcap"]:
         assert (tmp_path / "out1" / "mug" / n).read_bytes() == (tmp_path / "out2" / "mug" / n).read_bytes(), n
-    m = json.loads((tmp_path / "out1" / "mug" / "metrics.json").read_text())
+    # metrics and the loss curve are kept beside the folder, where dvc.yaml declares them
+    h1, h2 = beside(tmp_path / "out1" / "mug", "history.csv"), beside(tmp_path / "out2" / "mug", "history.csv")
+    assert h1.read_bytes() == h2.read_bytes() and h1.read_text().startswith("iteration,")
+    m = json.loads(beside(tmp_path / "out1" / "mug", "metrics.json").read_text())
     assert m["iterations"] == 15 and "sim_success_rate" not in m
     from fgcore.geometry.field import ShapeField
 

@@ -9,7 +9,7 @@ import pyarrow as pa
 import pytest
 import trimesh
 
-from fgcore.artifacts import read_json, read_table
+from fgcore.artifacts import beside, read_json, read_table
 from fgcore.config import BaseConfig, ConfigError, from_dict
 from fgcore.errors import FuncGraspError
 from fgcore.primitives.config import FitPrimitivesConfig, TrainSegmentationConfig
@@ -75,20 +75,22 @@ def test_fit_and_train_end_to_end(dataset, tmp_path):
 
     again = tmp_path / "fit2"
     fit_category(base, FIT, "mug", table, lambda row: meshes[row["mesh_path"]], again, kp)
-    for name in ("labels.parquet", "primitives.parquet", "shapes.parquet", "metrics.json", "decoder.pt", "primitives.png"):
+    for name in ("labels.parquet", "primitives.parquet", "shapes.parquet", "decoder.pt", "primitives.png"):
         assert _digest(out / name) == _digest(again / name), name
+    assert _digest(beside(out, "metrics.json")) == _digest(beside(again, "metrics.json"))
 
     seg = tmp_path / "seg"
     t = train_category(base, SEG, "mug", out, seg, kp)
     for key in ("test_accuracy", "centre_error_m", "missing_share", "correspondence"):
         assert key in t
     assert 0.0 <= t["test_accuracy"] <= 1.0
-    assert read_json(seg / "metrics.json")["n_test"] == 2
-    assert (seg / "model.pt").is_file() and (seg / "dvclive" / "plots" / "metrics" / "train" / "loss.tsv").is_file()
+    assert read_json(beside(seg, "metrics.json"))["n_test"] == 2
+    assert (seg / "model.pt").is_file() and (beside(seg, "curves") / "train" / "loss.tsv").is_file()
+    assert not (seg / "dvclive" / "plots").exists()  # the curves moved beside the folder (SIDECARS)
     seg2 = tmp_path / "seg2"
     train_category(base, SEG, "mug", out, seg2, kp)
-    for name in ("model.pt", "metrics.json"):
-        assert _digest(seg / name) == _digest(seg2 / name), name
+    assert _digest(seg / "model.pt") == _digest(seg2 / "model.pt")
+    assert _digest(beside(seg, "metrics.json")) == _digest(beside(seg2, "metrics.json"))
 
 
 def test_no_training_shapes_is_one_line_error(dataset, tmp_path):
