@@ -16,6 +16,7 @@ __all__ = ["GraspPredictor", "Grasps"]
 def __getattr__(name: str):
     """``from fgcore import GraspPredictor`` without loading torch on ``import fgcore``."""
     if name in ("GraspPredictor", "Grasps"):
+        # deferred: heavy dependency (fgcore.predict); `import fgcore` stays light
         from fgcore.predict import api
 
         return getattr(api, name)

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
+import h5py
 import numpy as np
 
 from fgcore.artifacts import atomic_path
@@ -56,8 +57,6 @@ def _get(h5, key: str, path: Path):
 
 def read_acronym(path: str | Path) -> AcronymGrasps:
     """Read an ACRONYM h5 file; a missing file or key is a one-line ``FuncGraspError``."""
-    import h5py
-
     path = Path(path)
     if not path.is_file():
         raise FuncGraspError(f"{path}: ACRONYM grasp file not found")
@@ -117,6 +116,7 @@ def load_acronym_mesh(h5_path: str | Path, root: str | Path | None = None):
     ``root`` is the dataset root the ``object/file`` path is relative to (default: the folder
     above ``grasps/``).
     """
+    # deferred: heavy dependency (trimesh, ~1 s); reading and writing the h5 files needs none
     import trimesh
 
     h5_path = Path(h5_path)
@@ -161,8 +161,6 @@ def write_acronym_h5(
     gripper_type, half_opening : ``gripper/type`` and ``gripper/configuration`` (ACRONYM's Franka
         hand: "panda", [0.04]).
     """
-    import h5py
-
     T = np.asarray(T_obj_gripper, dtype=np.float64).reshape(-1, 4, 4)
     ok = np.asarray(success).reshape(-1)
     if len(ok) != len(T):

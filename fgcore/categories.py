@@ -101,6 +101,7 @@ def load_registry(data: Mapping[str, Any] | None, section: str = "categories") -
 
     The mapping is the whole registry (only the categories it names); an entry of a built-in
     name given in part keeps that built-in's other fields."""
+    # deferred: import cycle (fgcore.config imports this module at its top)
     from fgcore.config import from_dict
 
     if data is None:

@@ -25,8 +25,10 @@ def save_checkpoint(path: str | Path, blob: dict[str, Any]) -> None:
     Saved through a buffer, not the temporary file: torch names the archive's root folder after
     its file, so the bytes would differ run to run.
     """
+    # deferred: heavy optional dependency (torch); this module is otherwise stdlib-only
     import torch
 
+    # deferred: heavy dependency (pyarrow, under fgcore.artifacts); this module is otherwise stdlib-only
     from fgcore.artifacts import atomic_path
 
     buf = io.BytesIO()
@@ -45,6 +47,7 @@ def load_checkpoint(path: str | Path, what: str, made_by: str, required: Sequenc
 
     required : keys the dict must have; accept : a test of the dict (e.g. its format tag).
     """
+    # deferred: heavy optional dependency (torch); this module is otherwise stdlib-only
     import torch
 
     path = Path(path)

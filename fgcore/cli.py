@@ -19,7 +19,8 @@ import sys
 
 import typer
 
-from fgcore import stage_profile
+import stages
+from fgcore import experiments_cli, predict_cli, stage_profile
 from fgcore.errors import FuncGraspError, os_error_line
 
 app = typer.Typer(
@@ -52,8 +53,6 @@ def _guard(fn):
 
 
 def _register() -> None:
-    import stages
-
     for info in sorted(pkgutil.iter_modules(stages.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
@@ -64,8 +63,6 @@ def _register() -> None:
         doc = (module.__doc__ or "").strip().splitlines()
         app.command(info.name, help=fn.__doc__ or (doc[0] if doc else None))(_guard(fn))
     # Commands that are not DVC stages.
-    from fgcore import experiments_cli, predict_cli
-
     app.command("predict", help=predict_cli.main.__doc__)(_guard(predict_cli.main))
     app.command("experiments", help=experiments_cli.main.__doc__)(_guard(experiments_cli.main))
 

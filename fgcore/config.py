@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
 import importlib
 import math
 import types
@@ -261,14 +262,13 @@ def load_stage(path: str | Path, section: str, cls: type[T]) -> tuple[BaseConfig
 
 def stage_seed(base: BaseConfig, stage: str, *extra: object) -> int:
     """A stable 63-bit seed for (root seed, stage, extra...), independent of Python's hash salt."""
-    import hashlib
-
     key = "/".join([str(base.seed), stage, *map(str, extra)]).encode()
     return int.from_bytes(hashlib.sha256(key).digest()[:8], "little") >> 1
 
 
 def rng(base: BaseConfig, stage: str, *extra: object):
     """A seeded ``numpy.random.Generator`` for (stage, extra...): no global randomness."""
+    # deferred: numpy; fgcore.config (params loading) is otherwise numpy-free
     import numpy as np
 
     return np.random.default_rng(stage_seed(base, stage, *extra))

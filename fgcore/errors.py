@@ -6,6 +6,8 @@ one line naming the file or key and what is wrong. The CLI prints it and exits n
 
 from __future__ import annotations
 
+import errno
+
 
 class FuncGraspError(Exception):
     """A user-facing error: one line, names the file or key and what is wrong."""
@@ -24,8 +26,6 @@ class ArtifactError(FuncGraspError):
 
 def os_error_line(exc: OSError) -> str:
     """One line for an ``OSError``: the file it names (if any) and the reason (``strerror``)."""
-    import errno
-
     why = exc.strerror or type(exc).__name__
     if exc.errno == errno.ENOSPC:
         why = "no space left on device (nothing partial is kept; free space and rerun)"

@@ -14,6 +14,7 @@ def main(
     rev: Optional[str] = typer.Option(None, help="the commit the experiments were run from (default: HEAD)"),
 ) -> None:
     """Table I for every `dvc exp` experiment (FuncGrasp per experiment, the baselines of the baseline row), with 95% intervals."""
+    # deferred: CLI start-up (fgcore.cli imports this module; fgcore.evaluation.run loads pyarrow, trimesh, scipy)
     from fgcore.config import load_stage
     from fgcore.evaluation.experiments import write_experiments
     from fgcore.evaluation.run import EvaluateConfig

@@ -25,6 +25,7 @@ from typing import Any, Iterator, Mapping
 
 import numpy as np
 
+from fgcore.config import check, from_dict
 from fgcore.errors import ConfigError
 
 
@@ -61,8 +62,6 @@ class GripperSpec:
     hand) or ``boxes`` (the box model below as primitive boxes)."""
 
     def validate(self) -> None:
-        from fgcore.config import check
-
         check(self.max_width > 0, "max_width", "must be > 0")
         check(0 < self.finger_root_z < self.contact_depth < self.fingertip_z, "contact_depth",
               "need 0 < finger_root_z < contact_depth < fingertip_z")
@@ -134,8 +133,6 @@ def load_gripper(value: Any, where: str = "gripper") -> GripperSpec:
     """A params ``gripper`` value -> ``GripperSpec``: a preset name, or a mapping
     ``{preset: <name>, <field>: <value>, ...}`` overriding a preset's fields (default preset:
     franka_panda). A missing value is the Franka hand; anything else is a one-line ``ConfigError``."""
-    from fgcore.config import from_dict
-
     if value is None:
         return FRANKA_PANDA
     if isinstance(value, str):
@@ -294,6 +291,7 @@ def points_in_hand(T_frame_gripper: np.ndarray, width: np.ndarray, points: np.nd
     the gripper (a wall crossing a finger puts surface points inside it); ``tolerance`` lets a
     grasp touch the object that deep, as the simulator's penetration tolerance does.
     """
+    # deferred: heavy optional dependency (torch); the gripper model is otherwise numpy-only
     import torch
 
     T = torch.as_tensor(np.asarray(T_frame_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)

@@ -41,6 +41,7 @@ class AntipodalCloudConfig:
 
 def estimate_normals(points: np.ndarray, viewpoint: np.ndarray, k: int = 16) -> np.ndarray:
     """(N, 3) points -> (N, 3) unit normals from local PCA, oriented towards ``viewpoint`` (3,)."""
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))

@@ -24,11 +24,13 @@ import dataclasses
 from pathlib import Path
 from typing import Iterator, Mapping, Sequence
 
+import h5py
 import numpy as np
 import trimesh
 
 from fgcore.acronym import check_metric_size, mesh_path_under
 from fgcore.categories import BUILTIN, MESH_SUFFIXES, Category, by_acronym_prefix
+from fgcore.dataset.canonical import detect_up_axis
 from fgcore.errors import FuncGraspError
 
 SHAPENET_UP = "y"
@@ -88,8 +90,6 @@ def resolve_up(category: str, object_key: str, overrides: Mapping[str, str], def
         return up
     if mesh is None:
         raise FuncGraspError(f"{object_key}: up_axis auto needs the mesh")
-    from fgcore.dataset.canonical import detect_up_axis
-
     return detect_up_axis(mesh, open_top)
 
 
@@ -135,8 +135,6 @@ def acronym_category(h5_path: str | Path, registry: Mapping[str, Category] | Non
 
 def read_acronym_object(h5_path: str | Path) -> tuple[str, float]:
     """(``object/file``, ``object/scale``) from an ACRONYM grasp file, with one-line errors."""
-    import h5py
-
     h5_path = Path(h5_path)
     if not h5_path.is_file():
         raise FuncGraspError(f"{h5_path}: ACRONYM grasp file not found")

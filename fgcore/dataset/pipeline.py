@@ -37,6 +37,7 @@ from fgcore.errors import ConfigError, FuncGraspError
 from fgcore.dataset.objects import OBJECTS_SCHEMA
 from fgcore.dataset.repair import repair
 from fgcore.dataset.shapes import canonical_order
+from fgcore.dataset.sheet import contact_sheet, short_caption
 
 log = logging.getLogger(__name__)
 STAGE = "augment"
@@ -212,8 +213,6 @@ def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentC
 def _sheet(base: BaseConfig, cfg: AugmentConfig, bases: list[BaseShape], rows: list[dict[str, Any]],
            meshes: dict[str, trimesh.Trimesh], path: Path) -> None:
     """Contact sheet: the first base shapes of each category, then the variants of the first one."""
-    from fgcore.dataset.sheet import contact_sheet, short_caption
-
     sheet_rows = []
     for c in base.categories:
         items = [(r["base_shape"], meshes[r["object_id"]]) for r in rows

@@ -12,6 +12,7 @@ import dataclasses
 
 import numpy as np
 import trimesh
+from scipy import ndimage
 
 REASONS = ("empty", "nan_vertices", "not_watertight", "not_a_volume")
 """Every rejection reason ``repair`` can give."""
@@ -44,8 +45,9 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int, max_faces: int = 20000)
     trimesh.Trimesh
         In the input's frame and units; may have several components (see ``repair``).
     """
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
-    from scipy import ndimage
+    # deferred: optional dependency (scikit-image, for its marching cubes)
     from skimage import measure
 
     pitch = float(np.max(mesh.extents)) / resolution

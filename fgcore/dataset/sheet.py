@@ -42,6 +42,7 @@ def shade(mesh: trimesh.Trimesh, size: int = 192, half_extent: float = 0.2) -> n
     -------
     (size, size, 3) float32 RGB in [0, 1]; background white.
     """
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()
@@ -87,6 +88,7 @@ def contact_sheet(
     ``half_extent`` (m) defaults, per row, to 0.62 times the largest object extent in that
     row, so the tiles of one row share a scale (see the 10 cm bar).
     """
+    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
     import matplotlib
 
     matplotlib.use("Agg")

@@ -111,6 +111,7 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     ``baseline_name``: the row the others are compared with (default: ``workspace`` if present,
     else the first row).
     """
+    # deferred: heavy dependency (pyarrow, under fgcore.evaluation.report); this module is otherwise stdlib-only
     from fgcore.evaluation.report import markdown_table
 
     rows = [r for r in select_rows(rows) if unflatten(r, "funcgrasp")]
@@ -144,6 +145,7 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
 def exp_rows(repo: str | None = None, rev: str | None = None) -> list[dict]:
     """``dvc.api.exp_show`` of the project: the workspace and the experiments run from ``rev``
     (a commit; default HEAD)."""
+    # deferred: heavy optional dependency (dvc, ~0.35 s)
     import dvc.api
 
     try:
@@ -154,6 +156,7 @@ def exp_rows(repo: str | None = None, rev: str | None = None) -> list[dict]:
 
 def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None, rev: str | None = None) -> str:
     """Collect the experiments with ``exp_rows`` and write their Markdown table to ``out`` atomically -> the text."""
+    # deferred: heavy dependency (pyarrow, under fgcore.artifacts); this module is otherwise stdlib-only
     from fgcore.artifacts import atomic_path
 
     text = experiments_markdown(exp_rows(repo, rev), categories, baseline_name)

@@ -66,6 +66,7 @@ def score(true_mesh, T_true: np.ndarray, widths: np.ndarray | None, index: np.nd
 
     ``table_mask`` (N,) marks grasps that fail with ``table_collision`` without simulation.
     """
+    # deferred: heavy dependency (fgcore.sim loads trimesh, scipy); the scoring helpers do not need it
     from fgcore.sim import run_trials
 
     index = np.asarray(index, dtype=np.int64)

@@ -142,11 +142,13 @@ def _plot_rows(summary: dict) -> dict:
 
 
 def _bar_chart(summary: dict, categories: tuple[str, ...], path: Path) -> None:
+    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # deferred: heavy optional dependency (matplotlib, under fgcore.viz.plots)
     from fgcore.viz.plots import save_figure
 
     keys = [(m, mode) for m, modes in summary.items() for mode in modes]

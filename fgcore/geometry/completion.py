@@ -29,9 +29,11 @@ import logging
 import numpy as np
 import torch
 from torch import nn
+from tqdm import trange
 
 from fgcore import transforms as tf
 from fgcore.errors import FuncGraspError
+from fgcore.geometry.metrics import occupancy_of_mesh
 from fgcore.geometry.sampling import sample_surface
 from fgcore.geometry.tsdf import voxel_centres
 
@@ -88,8 +90,6 @@ class CompletionNet(nn.Module):
 def fine_occupancy(mesh, scale: float, res: int = 64) -> np.ndarray:
     """(res, res, res) float32 0/1 occupancy of a canonical mesh at voxel centres of the cube
     [-0.5, 0.5]^3 * ``scale`` (open3d ray-parity occupancy; metres)."""
-    from fgcore.geometry.metrics import occupancy_of_mesh
-
     pts = (voxel_centres(res).reshape(-1, 3) * scale).astype(np.float32)
     return occupancy_of_mesh(mesh, pts).reshape(res, res, res).astype(np.float32)
 
@@ -140,8 +140,6 @@ def object_points(mesh, scale: float, rng: np.random.Generator, n_near: int = 60
     them ``sigma``, half ``4 sigma``, normalised units), then uniform points in the cube; and
     (n_near + n_uniform,) uint8 exact inside labels, open3d ray-parity occupancy).
     """
-    from fgcore.geometry.metrics import occupancy_of_mesh
-
     surf, _ = sample_surface(mesh, n_near, int(rng.integers(2**31)))
     sig = np.where(np.arange(n_near) < n_near // 2, sigma, 4 * sigma)[:, None]
     near = surf / scale + rng.normal(size=(n_near, 3)) * sig
@@ -202,8 +200,6 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
     handle along +x). ``live`` (dvclive) gets train/loss, train/voxel_iou and train/point_iou
     every ``log_every`` iterations.
     """
-    from tqdm import trange
-
     if len(volumes) == 0:
         raise FuncGraspError("train_completion: no training volumes")
     torch.manual_seed(seed)

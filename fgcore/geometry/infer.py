@@ -82,11 +82,13 @@ def _conf_colors(conf: np.ndarray) -> np.ndarray:
 
 def save_figure(path: Path, items: list[tuple]) -> None:
     """PNG with one row per (view, cloud_world, mesh_world, truth_world): partial | completion | truth."""
+    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    # deferred: heavy optional dependency (matplotlib, under fgcore.viz.plots)
     from fgcore.viz.plots import draw_mesh, draw_points, save_figure as save_fig, set_equal
 
     fig = plt.figure(figsize=(9, 3 * max(len(items), 1)))

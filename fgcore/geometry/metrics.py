@@ -44,6 +44,7 @@ def surface_metrics(pred: trimesh.Trimesh, true: trimesh.Trimesh, scale: float, 
 
 def occupancy_of_mesh(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     """(N, 3) points -> (N,) bool inside ``mesh`` (open3d ray parity, robust to small holes)."""
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()
@@ -55,6 +56,7 @@ def occupancy_of_mesh(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
 def iou(field, true_mesh: trimesh.Trimesh, T_cam_obj_true: np.ndarray, scale_true: float,
         n: int = 50000, seed: int = 0) -> float:
     """Volumetric IoU of a ``ShapeField`` (placed by its ``T_cam_obj``) and the true mesh (see module doc)."""
+    # deferred: heavy optional dependency (torch); the mesh metrics are torch-free
     import torch
 
     rng = np.random.default_rng(seed)

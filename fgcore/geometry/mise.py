@@ -74,6 +74,7 @@ def extract_mesh(values: np.ndarray, threshold: float = 0.5, half: float = 0.5,
     Faces are oriented with normals pointing out of the ``>= threshold`` region. An empty level set
     gives an empty mesh.
     """
+    # deferred: optional dependency (scikit-image), needed for the final marching cubes only
     from skimage import measure
 
     if not (values.min() < threshold < values.max()):

@@ -19,7 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+from scipy.spatial.transform import Rotation
 from torch import nn
+from tqdm import trange
 
 from fgcore import transforms as tf
 from fgcore.categories import BUILTIN, Category
@@ -171,8 +173,6 @@ def estimate_pose(model: PoseNet, cloud: np.ndarray, n_points: int = 256, seed: 
 
 def random_rotations(rng: np.random.Generator, n: int, max_deg: float) -> np.ndarray:
     """(n, 3, 3) rotations about random axes by angles uniform in [0, max_deg] degrees."""
-    from scipy.spatial.transform import Rotation
-
     axes = rng.normal(size=(n, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     ang = np.radians(rng.uniform(0, max_deg, n))
@@ -211,8 +211,6 @@ def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: 
     Adam with cosine decay; ``live`` (a dvclive.Live or None) receives train/loss every
     ``log_every`` iterations.
     """
-    from tqdm import trange
-
     if not samples:
         raise FuncGraspError("train_pose: no training views")
     torch.manual_seed(seed)

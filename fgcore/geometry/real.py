@@ -14,16 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.acronym import load_acronym_mesh
+from fgcore.categories import BUILTIN, by_acronym_prefix
+from fgcore.dataset.canonical import canonicalize_as
 from fgcore.geometry.data import DEFAULT_K, make_record, synthetic_views
 
 def acronym_objects(acronym_dir: str | Path, registry=None) -> dict[str, list]:
     """{category: [ObjectRecord]} of the canonicalised meshes of every grasps/*.h5 file whose
     prefix is a registry ``acronym_prefix`` (up axis and handle from the registry; default the
     built-ins)."""
-    from fgcore.acronym import load_acronym_mesh
-    from fgcore.categories import BUILTIN, by_acronym_prefix
-    from fgcore.dataset.canonical import canonicalize_as
-
     registry = BUILTIN if registry is None else registry
     prefixes = by_acronym_prefix(registry)
     out: dict[str, list] = {}
@@ -44,6 +43,7 @@ def real_views(objects: list, category: str, n_views: int, synth_cfg, seed: int)
 def real_check(acronym_dir, category: str, pose_model, completion_model, infer_cfg, synth_cfg, out_dir: Path,
                res: int, trunc: float, n_points: int, n_views: int = 4, seed: int = 0) -> dict | None:
     """Metrics (``run_infer_geometry``) for the real meshes of ``category``; None if there are none."""
+    # deferred: heavy optional dependency (torch, under fgcore.geometry.infer); the mesh helpers above need none
     from fgcore.geometry.infer import run_infer_geometry
 
     objs = acronym_objects(acronym_dir).get(category, [])

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from fgcore.artifacts import write_json
 from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
@@ -62,6 +63,7 @@ def load_completion_model(path) -> tuple[comp.CompletionNet, dict]:
 
 
 def _live(out_dir: Path):
+    # deferred: heavy optional dependency (dvclive imports dvc and its logging set-up)
     from dvclive import Live
 
     return Live(str(out_dir / "dvclive"), save_dvc_exp=False, dvcyaml=None)
@@ -126,8 +128,6 @@ def completion_examples(views, objects, pose_model, cfg: TrainCompletionConfig, 
     Each view is canonicalised with each of ``variants``: "truth" (ground-truth pose), "estimated"
     (``pose_model``), "perturbed" (true pose + noise of ``cfg.perturb_*``).
     """
-    from tqdm import tqdm
-
     by_id = {o.object_id: o for o in objects}
     fine: dict[str, np.ndarray] = {}
     rng = np.random.default_rng(seed)

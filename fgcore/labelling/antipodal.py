@@ -207,6 +207,7 @@ def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=N
     Returns (T_obj_gripper (n, 4, 4), widths (n,), results: list[TrialResult], stats dict with
     n_candidates and n_collision_rejected).
     """
+    # deferred: heavy dependency (fgcore.sim loads trimesh, scipy, pyarrow); this module otherwise needs numpy only
     from fgcore.sim import GraspSimulator, SimConfig, object_spec, run_trials, start_free
 
     sim_config = sim_config or SimConfig()

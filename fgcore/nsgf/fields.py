@@ -14,7 +14,10 @@ import abc
 
 import numpy as np
 import torch
+from scipy import ndimage
 from torch.nn import functional as F
+
+from fgcore.geometry.field import ShapeField
 
 
 def occupancy_gradient_norm(occupancy_fn, points: torch.Tensor) -> torch.Tensor:
@@ -138,8 +141,6 @@ def mesh_occupancy_grid(mesh, lo: np.ndarray, hi: np.ndarray, resolution: int, c
     sigmoid(-sdf / (0.5 voxel)), so 0.5 lies on the surface to about half a voxel.
     ``centres``: points at voxel centres (grid_sample align_corners=False) instead of corners.
     """
-    from scipy import ndimage
-
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     if centres:
         axes = [lo[i] + (np.arange(resolution) + 0.5) * (hi[i] - lo[i]) / resolution for i in range(3)]
@@ -159,8 +160,6 @@ def mesh_shape_field(mesh, resolution: int = 64, feature_dim: int = 16):
     """A ``fgcore.geometry.field.ShapeField`` of a known mesh without the completion network:
     voxelised occupancy over the normalised cube, zero features (the ``geometry: mesh`` ablation;
     it saves / loads like any ShapeField, so transfer can use it)."""
-    from fgcore.geometry.field import ShapeField
-
     s = float(np.linalg.norm(mesh.extents))
     occ = mesh_occupancy_grid(mesh, np.full(3, -0.5 * s), np.full(3, 0.5 * s), resolution, centres=True)
     feat = np.zeros((feature_dim,) + occ.shape, np.float32)

@@ -20,6 +20,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.nsgf import losses
 from fgcore.nsgf.model import NSGF, run_field
 from fgcore.nsgf.targets import NSGFTargets
+from fgcore.nsgf.width import refine_width
 
 log = logging.getLogger(__name__)
 
@@ -132,6 +133,7 @@ def evaluate_nsgf(model: NSGF, targets: NSGFTargets, occupancy_fn=None) -> dict[
     With ``occupancy_fn`` the geometry-aware width is measured too. Angles in degrees, widths
     in mm; the tangential error is after resolving the roll (a flipped t would be a wrong grasp).
     """
+    # deferred: heavy optional dependency (scikit-learn); only the evaluation needs it
     from sklearn.metrics import roc_auc_score
 
     data = _tensors(targets)
@@ -154,8 +156,6 @@ def evaluate_nsgf(model: NSGF, targets: NSGFTargets, occupancy_fn=None) -> dict[
         res["baseline_error_deg_median"] = float(np.median(_angle_deg(np.cross(t, a), np.cross(targets.tangential[v], targets.approach[v]))))
         res["coarse_width_error_mm_mean"] = float(1e3 * np.mean(np.abs(out.width.numpy()[v] - targets.width[v])))
         if occupancy_fn is not None:
-            from fgcore.nsgf.width import refine_width
-
             w, found = refine_width(occupancy_fn, data["p"][v], out.baseline[v], out.width[v])
             res["refined_width_error_mm_mean"] = float(1e3 * np.mean(np.abs(w.numpy() - targets.width[v])))
             res["refined_width_found_fraction"] = float(found.float().mean())

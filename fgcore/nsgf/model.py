@@ -21,7 +21,7 @@ import torch
 from torch import nn
 
 from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
-from fgcore.config import check
+from fgcore.config import check, from_dict
 from fgcore.nsgf.siren import OMEGA_0, siren_mlp
 
 FORMAT = "funcgrasp.nsgf/v1"
@@ -144,8 +144,6 @@ def save_nsgf(model: NSGF, path: str | Path, meta: dict[str, Any] | None = None)
 
 def load_nsgf(path: str | Path) -> tuple[NSGF, dict[str, Any]]:
     """Read a ``.pt`` written by ``save_nsgf`` -> (model in eval mode, meta)."""
-    from fgcore.config import from_dict
-
     made_by = "dvc repro fit_source"
     blob = load_checkpoint(path, "NSGF", made_by, ("config", "state_dict"), accept=lambda b: b.get("format") == FORMAT)
     cfg = from_dict(NSGFConfig, blob["config"], f"{path}:config")

@@ -8,6 +8,7 @@ import trimesh
 
 
 def _scene(mesh: trimesh.Trimesh):
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()
@@ -21,6 +22,7 @@ def _scene(mesh: trimesh.Trimesh):
 def exit_fn(mesh: trimesh.Trimesh):
     """A callable ((K, 3) origins, (K, 3) unit directions) -> (K,) distance to the first surface
     hit (inf when none): from a point just inside a closed mesh, where the ray leaves the solid."""
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     scene = _scene(mesh)
@@ -36,6 +38,7 @@ def exit_fn(mesh: trimesh.Trimesh):
 
 def closest_fn(mesh: trimesh.Trimesh):
     """A callable (K, 3) points -> ((K, 3) closest surface points, (K, 3) outward face normals)."""
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     scene = _scene(mesh)

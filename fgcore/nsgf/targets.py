@@ -97,6 +97,7 @@ class NSGFTargets:
 
     def with_features(self, feature_fn) -> "NSGFTargets":
         """Attach ``feature_fn(points (M, 3) Tensor) -> (M, F)`` evaluated at the points."""
+        # deferred: heavy optional dependency (torch); building the targets is torch-free
         import torch
 
         with torch.no_grad():

@@ -44,6 +44,7 @@ def _largest(centres: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def _sklearn_label(points: np.ndarray, bandwidth: float) -> tuple[np.ndarray, int]:
+    # deferred: heavy optional dependency (scikit-learn); only the sklearn engine needs it
     from sklearn.cluster import MeanShift
 
     with warnings.catch_warnings():
@@ -142,6 +143,7 @@ def label_mean_shift(
         return _numpy_all(pts, lab, n_labels, bandwidth)
     if engine != "sklearn":
         raise FuncGraspError(f"engine: unknown Mean Shift engine {engine!r} (numpy | sklearn)")
+    # deferred: optional dependency (threadpoolctl, with scikit-learn); only the sklearn engine needs it
     from threadpoolctl import threadpool_limits
 
     centres = np.full((n_labels, 3), np.nan)
@@ -181,6 +183,7 @@ def primitive_centres(
     centres : (N_S, 3) float64 in the frame of ``points``, NaN rows for labels without points.
     labels : (N,) int64 primitive label of every point.
     """
+    # deferred: heavy optional dependency (torch, under fgcore.primitives.segnet); this module is otherwise numpy-only
     from fgcore.primitives.segnet import predict_labels
 
     pts = np.asarray(points, dtype=np.float64)

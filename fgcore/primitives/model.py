@@ -25,9 +25,12 @@ from typing import Sequence
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from torch import nn
+from tqdm import tqdm
 
 from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
+from fgcore.config import from_dict
 from fgcore.errors import FuncGraspError
 from fgcore.primitives.config import FitPrimitivesConfig
 from fgcore.primitives.sdf import SdfSamples
@@ -95,8 +98,6 @@ def template_spheres(samples: Sequence[SdfSamples], n_spheres: int, rng: np.rand
     its seed's Voronoi cell with radius = that depth (-SDF), so spheres start inside the shape and
     as large as the local thickness allows.
     """
-    from scipy.spatial import cKDTree
-
     pool_pts, pool_r = [], []
     for s in samples:
         inside = s.sdf < 0
@@ -188,8 +189,6 @@ def _optimise(
     batch_shapes: int,
     desc: str,
 ) -> list[float]:
-    from tqdm import tqdm
-
     n, m = sdf.shape
     history: list[float] = []
     bad = 0
@@ -332,8 +331,6 @@ def save_decoder(path, decoder: SphereDecoder, cfg: FitPrimitivesConfig, object_
 
 def load_decoder(path) -> tuple[SphereDecoder, FitPrimitivesConfig, dict]:
     """Read a decoder written by ``save_decoder``; a bad file is a one-line ``FuncGraspError``."""
-    from fgcore.config import from_dict
-
     made_by = "dvc repro fit_primitives"
     blob = load_checkpoint(path, "sphere decoder", made_by, ("state_dict", "config", "template", "object_ids", "latents"))
     cfg = from_dict(FitPrimitivesConfig, blob["config"], f"{path}:config")

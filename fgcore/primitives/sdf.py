@@ -61,6 +61,7 @@ def normalised(mesh: trimesh.Trimesh, scale: float) -> trimesh.Trimesh:
 
 def signed_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     """(M, 3) query points -> (M,) float32 signed distance to ``mesh`` (negative inside)."""
+    # deferred: heavy optional dependency (open3d, ~3 s to import)
     import open3d as o3d
 
     scene = o3d.t.geometry.RaycastingScene()

@@ -21,7 +21,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 from torch import nn
+from tqdm import tqdm
 
 from fgcore.checkpoint import load_checkpoint, restore, save_checkpoint
 from fgcore.errors import FuncGraspError
@@ -58,8 +60,6 @@ def knn(x: torch.Tensor, k: int) -> torch.Tensor:
     A k-d tree per cloud (scipy): the graph needs no gradient, and a dense N x N distance matrix
     with ``topk`` costs ~100x more on a CPU.
     """
-    from scipy.spatial import cKDTree
-
     pts = x.detach().cpu().numpy()
     idx = np.stack([cKDTree(p).query(p, k=k)[1].reshape(len(p), k) for p in pts])
     return torch.from_numpy(idx.astype(np.int64))
@@ -202,8 +202,6 @@ def train_segnet(
     ``callback(step, loss, model)`` runs after every step (logging, evaluation). Returns the model
     (in eval mode) and the per-step loss history.
     """
-    from tqdm import tqdm
-
     if not train:
         raise FuncGraspError("train_segmentation: no labelled training shapes")
     rng = np.random.default_rng(seed)

@@ -21,10 +21,14 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
+from tqdm import tqdm
 
 from fgcore.artifacts import atomic_dir, require, write_json, write_table
 from fgcore.config import BaseConfig, rng
+from fgcore.dataset.objects import accepted, load_mesh, read_objects
+from fgcore.errors import FuncGraspError
 from fgcore.render.config import RenderConfig
+from fgcore.render.render import render_object_views
 from fgcore.views import VIEW_PERIOD_NS, VIEWS_SCHEMA, View, index_row, views_table, write_views
 
 log = logging.getLogger(__name__)
@@ -36,8 +40,6 @@ OBJECTS_PATH = "artifacts/augment/objects.parquet"
 def select_objects(table, base: BaseConfig, cfg: RenderConfig) -> list[dict[str, Any]]:
     """Accepted rows of the base categories, sorted by (category order, object_id), at most
     ``cfg.max_objects`` per category when it is non-zero."""
-    from fgcore.dataset.objects import accepted
-
     rows = []
     for cat in base.categories:
         rs = sorted(accepted(table, category=cat), key=lambda r: r["object_id"])
@@ -62,9 +64,6 @@ def cloud_stats(err: np.ndarray) -> dict[str, float]:
 
 
 def _render_row(job: tuple[dict[str, Any], BaseConfig, RenderConfig, str]) -> tuple[list[View], list[dict[str, float]]]:
-    from fgcore.dataset.objects import load_mesh
-    from fgcore.render.render import render_object_views
-
     row, base, cfg, root = job
     mesh = load_mesh(row, root=root)
     errors: list[np.ndarray] = []
@@ -78,8 +77,6 @@ def _render_row(job: tuple[dict[str, Any], BaseConfig, RenderConfig, str]) -> tu
 def render_rows(rows: list[dict[str, Any]], base: BaseConfig, cfg: RenderConfig, root: str | Path = ".",
                 workers: int = 1) -> Iterator[tuple[View, dict[str, float]]]:
     """(view, partial-cloud accuracy) of all ``rows`` in row order, by ``workers`` forked processes."""
-    from tqdm import tqdm
-
     jobs = [(row, base, cfg, str(root)) for row in rows]
     bar = tqdm(total=len(jobs), desc="render", unit="obj", disable=None)
     if workers <= 1 or len(jobs) <= 1:
@@ -140,8 +137,7 @@ def summary(index: list[dict[str, Any]], accuracy: list[dict[str, float]] | None
 def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artifacts/render", objects_path: str | Path = OBJECTS_PATH,
                root: str | Path = ".") -> dict[str, Any]:
     """Render every selected object and write the stage outputs atomically; returns the summary."""
-    from fgcore.dataset.objects import read_objects
-    from fgcore.errors import FuncGraspError
+    # deferred: heavy optional dependency (matplotlib, under fgcore.viz.plots)
     from fgcore.viz.plots import save_contact_sheet
 
     table = read_objects(require(objects_path, "augment"))

@@ -25,9 +25,11 @@ from pathlib import Path
 from typing import Iterable, Iterator, Sequence
 
 import ray
+from tqdm import tqdm
 
 from fgcore.errors import FuncGraspError
-from fgcore.sim.runner import TrialBatch, run_batch
+from fgcore.sim.decompose import materialise
+from fgcore.sim.runner import SerialRunner, TrialBatch, run_batch
 from fgcore.sim.world import ObjectSpec, TrialResult
 
 
@@ -70,8 +72,6 @@ class TrialWorker:
         """Results of ``batch`` (whose ``obj.decomposition`` is blank) on the shipped decomposition."""
         path = self._paths.get(obj.sha256)
         if path is None or not os.path.isfile(path):
-            from fgcore.sim.decompose import materialise
-
             path = str(materialise(obj.sha256, lambda: ray.get(obj.ref[0])))
             self._paths[obj.sha256] = path
         return run_batch(replace(batch, obj=replace(batch.obj, decomposition=path)))
@@ -150,8 +150,6 @@ class RayRunner:
 
     def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
         """Results of every batch, batch order and trial order preserved."""
-        from tqdm import tqdm
-
         return list(tqdm(self.imap(batches), total=len(batches), desc="grasp trials (ray)", unit="batch", disable=not progress))
 
     def close(self) -> None:
@@ -163,9 +161,8 @@ class RayRunner:
 
 def _call(fn, shared, item, threads: int | None):
     """Task body of ``map_ordered``: ``fn(shared, item, SerialRunner())`` with torch at ``threads``."""
-    from fgcore.sim.runner import SerialRunner
-
     if threads:
+        # deferred: heavy optional dependency (torch); only tasks given a thread count need it
         import torch
 
         torch.set_num_threads(threads)

@@ -118,6 +118,7 @@ def make_runner(processes: int = 2) -> TrialRunner:
     """
     if runner_kind() == "local":
         return LocalRunner(processes)
+    # deferred: heavy optional dependency (ray, under fgcore.sim.ray_runner); only the Ray branch needs it
     from fgcore.sim.ray_runner import shared_ray_runner
 
     return shared_ray_runner()

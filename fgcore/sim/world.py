@@ -102,7 +102,7 @@ class GraspSimulator:
 
     def __init__(self, obj: ObjectSpec, config: SimConfig, gravity_dir=(0.0, 0.0, -1.0)) -> None:
         import pybullet  # deferred: importing it prints a banner, and only a world needs it
-        from pybullet_utils import bullet_client
+        from pybullet_utils import bullet_client  # deferred: with pybullet (its package)
 
         self.cfg = config
         self.gravity_dir = np.asarray(gravity_dir, dtype=np.float64) / np.linalg.norm(gravity_dir)

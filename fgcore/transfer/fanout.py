@@ -23,6 +23,7 @@ def map_targets(fn: Callable, shared, items: Iterable, runner: TrialRunner, thre
     the object store once on Ray). runner : the trial runner of local calls.
     """
     if runner_kind() == "ray":
+        # deferred: heavy optional dependency (ray, under fgcore.sim.ray_runner); only the Ray branch needs it
         from fgcore.sim.ray_runner import map_ordered
 
         yield from map_ordered(fn, shared, items, threads)

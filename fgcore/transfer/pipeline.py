@@ -36,12 +36,14 @@ import numpy as np
 from fgcore import gripper
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
-from fgcore.grasps import make_grasps_table
+from fgcore.grasps import make_grasps_table, poses_and_widths, take_ranked
 from fgcore.nsgf.fit import FitConfig, fit_nsgf
 from fgcore.geometry.sampling import sample_surface
 from fgcore.nsgf.infer import InferConfig, infer_grasps, roll_free
 from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets, check_mesh
+from fgcore.primitives.infer import primitive_centres
+from fgcore.sim import REASONS, GraspSimulator, object_spec, run_trials, start_free
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
 from fgcore.nsgf.surface import closest_fn, exit_fn
 
@@ -152,8 +154,6 @@ def infer_config(cfg: TransferConfig) -> InferConfig:
 
 def primitive_centres_of(seg_model, mesh, n_points: int, rng: np.random.Generator) -> np.ndarray:
     """(S, 3) primitive centres of a mesh from ``n_points`` uniform surface points."""
-    from fgcore.primitives.infer import primitive_centres
-
     check_mesh(mesh)
     pts, _ = sample_surface(mesh, n_points, rng, np.float32)
     centres, _ = primitive_centres(seg_model, pts.astype(np.float64), seed=int(rng.integers(2**31)))
@@ -169,13 +169,9 @@ def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg:
     """
     f, o, c = field_fns(shape_field)
     table, stats = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, origin="nsgf_source")
-    from fgcore.grasps import poses_and_widths
-
     T, w = poses_and_widths(table)
     n_inferred = len(T)
     if sim_config is not None and len(T):
-        from fgcore.sim import start_free
-
         free = start_free(mesh, T, None if cfg.filter_open_start else w, sim_config)
         T, w = T[free], w[free]
     log.info("source NSGF: %d valid grasps from %d points (%d start in collision)", len(T), stats["n_points"], n_inferred - len(T))
@@ -186,9 +182,6 @@ def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg:
 def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False):
     """Simulate the ``cfg.verify_top`` best-ranked grasps on the completed ``mesh`` and move the
     ones that hold to the front (each group keeps its confidence order) -> (table, how many held)."""
-    from fgcore.grasps import poses_and_widths, take_ranked
-    from fgcore.sim import run_trials
-
     T, w = poses_and_widths(table)
     k = min(cfg.verify_top, len(T))
     res = run_trials(mesh, T[:k], None if cfg.filter_open_start else w[:k], filter_config, runner, progress=progress)
@@ -223,8 +216,6 @@ def _reseat(mesh, moved, cfg: TransferConfig, filter_config):
     """Roll the moved grasps whose hand starts in collision with the filter's object by
     ``cfg.reseat_rolls_deg`` (``nsgf.infer.roll_free`` with ``sim.start_free`` as the test)
     -> (moved with the freed poses rolled, how many were rolled)."""
-    from fgcore.sim import GraspSimulator, object_spec, start_free
-
     if not cfg.reseat_rolls_deg or not cfg.sim_filter or not len(moved.T):
         return moved, 0
     sim = GraspSimulator(object_spec(mesh, filter_config), filter_config)
@@ -241,8 +232,6 @@ def _reseat(mesh, moved, cfg: TransferConfig, filter_config):
 def _sim_filter(mesh, moved, cfg: TransferConfig, filter_config, runner, progress: bool) -> tuple[list, np.ndarray]:
     """(trial results, (K,) bool survivors) of the moved grasps on the completed mesh; all survive
     without ``cfg.sim_filter``."""
-    from fgcore.sim import run_trials
-
     if cfg.sim_filter and len(moved.T):
         results = run_trials(mesh, moved.T, None if cfg.filter_open_start else moved.width, filter_config, runner, progress=progress)
         ok = np.array([r.success for r in results], dtype=bool)
@@ -253,8 +242,6 @@ def _sim_filter(mesh, moved, cfg: TransferConfig, filter_config, runner, progres
 
 def _transfer_stats(source: Source, chosen, moved, ok: np.ndarray, results: list, centres_tgt: np.ndarray) -> dict:
     """Counts of the selection, move and filter steps (the first keys of ``TargetResult.stats``)."""
-    from fgcore.sim import REASONS
-
     return {
         "n_source_grasps": int(len(source.T)),
         "n_selected": int(len(chosen)),

@@ -32,6 +32,7 @@ class _Obj:
 
 
 def _json_decoder_factory():
+    # deferred: optional dependency (mcap), loaded when a recording is read; fgcore.views stays light
     from mcap.decoder import DecoderFactory
 
     class JsonDecoderFactory(DecoderFactory):

@@ -9,6 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Sequence
 
+import pyarrow as pa
+
 from fgcore.artifacts import read_table
 from fgcore.schemas import VIEWS_SCHEMA
 from fgcore.views.view import View
@@ -35,8 +37,6 @@ def index_row(view: View, view_index: int) -> dict[str, Any]:
 
 def views_table(rows: Sequence[dict[str, Any]] | Sequence[View]):
     """A ``views/v1`` table from ``index_row`` dicts (or from Views, indexed in order)."""
-    import pyarrow as pa
-
     rows = [index_row(r, i) if isinstance(r, View) else r for i, r in enumerate(rows)]
     return pa.Table.from_pylist(rows, schema=VIEWS_SCHEMA)
 

@@ -109,6 +109,7 @@ class _Recording:
     @classmethod
     def open(cls, fh, path: Path, filters: dict[str, set[str]]) -> _Recording:
         """Read the summary and metadata of the open file ``fh`` (one-line error if not MCAP)."""
+        # deferred: optional dependency (mcap, mcap_protobuf), loaded when a recording is read; fgcore.views stays light
         from mcap.exceptions import McapError
         from mcap.reader import make_reader
         from mcap_protobuf.decoder import DecoderFactory
@@ -116,6 +117,7 @@ class _Recording:
         try:
             factories = [DecoderFactory(), _json_decoder_factory()]
             try:  # ROS 2 (cdr) recordings, e.g. the Azure Kinect ROS driver's, when mcap-ros2-support is installed
+                # deferred: optional dependency (mcap_ros2), may be absent
                 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
                 factories.append(Ros2DecoderFactory())

@@ -14,10 +14,12 @@ from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
 from fgcore.transforms import matrix_to_quat
 from fgcore.views.view import DEPTH_ENCODINGS, FORMAT_VERSION, RECORDING_METADATA, VIEW_METADATA, VIEW_PERIOD_NS, View, encode_depth
+from fgcore.viz.mcap_out import McapOut
 
 
 def _stamp(ns: int):
     """Log time (ns) -> foxglove ``Timestamp``."""
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when writing starts
     from foxglove.messages import Timestamp
 
     return Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
@@ -25,6 +27,7 @@ def _stamp(ns: int):
 
 def _transform(ns: int, parent: str, child: str, T: np.ndarray):
     """(4, 4) ``T_parent_child`` at ``ns`` -> foxglove ``FrameTransform`` (quaternion x, y, z, w)."""
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when writing starts
     from foxglove.messages import FrameTransform, Quaternion, Vector3
 
     q = matrix_to_quat(T[:3, :3])
@@ -41,6 +44,7 @@ def _transform(ns: int, parent: str, child: str, T: np.ndarray):
 def depth_near_mask(depth: np.ndarray, mask: np.ndarray, margin_px: int) -> np.ndarray:
     """(H, W) depth -> a copy that keeps the pixels within ``margin_px`` (Chebyshev distance) of
     the (H, W) bool ``mask`` and is 0 (no return) elsewhere; the input is not modified."""
+    # deferred: heavy dependency (scipy.ndimage, ~0.3 s), which fgcore.views does not otherwise import
     from scipy.ndimage import maximum_filter
 
     keep = np.asarray(mask, bool)
@@ -91,9 +95,8 @@ def write_views(
 
     Bytes depend only on the inputs: explicit log times, fixed compression, no wall-clock time.
     """
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when writing starts
     from foxglove.messages import CameraCalibration, FrameTransforms, RawImage
-
-    from fgcore.viz.mcap_out import McapOut
 
     if depth_encoding not in DEPTH_ENCODINGS:
         raise FuncGraspError(f"depth_encoding: expected one of {', '.join(DEPTH_ENCODINGS)}, got {depth_encoding!r}")

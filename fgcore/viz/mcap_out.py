@@ -23,6 +23,7 @@ class McapOut:
     """
 
     def __init__(self, stream: BinaryIO, chunk_size: int = 4 * 1024 * 1024) -> None:
+        # deferred: optional dependency (mcap), loaded when writing starts; this module stays stdlib-only
         from mcap.writer import CompressionType, Writer
 
         self.writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=chunk_size)

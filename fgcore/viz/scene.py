@@ -46,12 +46,14 @@ def _colors(color, n: int, default=(0.7, 0.7, 0.7, 1.0)) -> np.ndarray:
 
 
 def _stamp(ns: int):
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
     from foxglove.messages import Timestamp
 
     return Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
 
 
 def _pose(T: np.ndarray | None):
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
     from foxglove.messages import Pose, Quaternion, Vector3
 
     T = np.eye(4) if T is None else np.asarray(T, dtype=np.float64)
@@ -63,18 +65,21 @@ def _pose(T: np.ndarray | None):
 
 
 def _color(c):
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
     from foxglove.messages import Color
 
     return Color(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=float(c[3]))
 
 
 def _points(p: np.ndarray):
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
     from foxglove.messages import Point3
 
     return [Point3(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(p, dtype=np.float64)]
 
 
 def _metadata(meta: dict | None):
+    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
     from foxglove.messages import KeyValuePair
 
     return [KeyValuePair(key=str(k), value=str(v)) for k, v in sorted((meta or {}).items())]
@@ -109,6 +114,7 @@ class SceneWriter:
         self._items.append((int(log_time_ns), len(self._items), topic, msg))
 
     def _entity(self, topic: str, log_time_ns: int, **kwargs) -> None:
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
         from foxglove.messages import SceneEntity
 
         key = (int(log_time_ns), topic)
@@ -119,9 +125,8 @@ class SceneWriter:
 
     def transform(self, parent: str, child: str, T_parent_child: np.ndarray, log_time_ns: int = 0, topic: str = "/tf") -> None:
         """A frame transform (4, 4) ``T_parent_child`` on ``topic`` (FrameTransforms)."""
-        from foxglove.messages import FrameTransform, FrameTransforms
-
-        from foxglove.messages import Quaternion, Vector3
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
+        from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Vector3
 
         T = np.asarray(T_parent_child, dtype=np.float64)
         q = matrix_to_quat(T[:3, :3])
@@ -143,6 +148,7 @@ class SceneWriter:
         pose: np.ndarray | None = None,
     ) -> None:
         """A foxglove PointCloud of (N, 3) points with rgba colours (one (4,) or (N, 4) in [0, 1])."""
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
         from foxglove.messages import PackedElementField, PackedElementFieldNumericType, PointCloud
 
         pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
@@ -169,6 +175,7 @@ class SceneWriter:
         metadata: dict | None = None,
     ) -> None:
         """A triangle mesh entity: (V, 3) vertices, (F, 3) int faces, one RGBA colour."""
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
         from foxglove.messages import TriangleListPrimitive
 
         v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
@@ -203,6 +210,7 @@ class SceneWriter:
         per_grasp : one entity per grasp (ids ``<entity_id>/<i>``, selectable in Foxglove) instead
             of one entity for all; ``metadata`` may then be a list of per-grasp dicts.
         """
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
         from foxglove.messages import LinePrimitive, LinePrimitiveLineType
 
         seg = gripper_segments(T_frame_gripper, widths)  # (N, 4, 2, 3)
@@ -237,6 +245,7 @@ class SceneWriter:
         log_time_ns: int = 0,
     ) -> None:
         """Spheres (e.g. sphere primitives): (N, 3) centres, (N,) or scalar radii, colours."""
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
         from foxglove.messages import SpherePrimitive, Vector3
 
         c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
@@ -255,6 +264,7 @@ class SceneWriter:
     # -- output ----------------------------------------------------------------------------
     def close(self) -> Path:
         """Write the file (atomically) and return its path; later calls do nothing."""
+        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
         from foxglove.messages import SceneUpdate
 
         if self._closed:
