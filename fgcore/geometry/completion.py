@@ -198,7 +198,7 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
     example its object and its ``pose_to_true_affine``. Adam with cosine decay. ``flip`` mirrors y
     (the canonical frame's y -> -y is a symmetry of every category's distribution: mugs have the
     handle along +x). ``live`` (dvclive) gets train/loss, train/voxel_iou and train/point_iou
-    every ``log_every`` iterations.
+    every ``log_every`` iterations and at the last.
     """
     if len(volumes) == 0:
         raise FuncGraspError("train_completion: no training volumes")
@@ -245,11 +245,11 @@ def train_completion_net(volumes: np.ndarray, targets: np.ndarray, seed: int, it
             p, t = logits > 0, y > 0.5
             run["voxel_iou"] += float((p & t).sum() / max(int((p | t).sum()), 1))
         run["loss"] += float(loss.detach())
-        if (it + 1) % log_every == 0:
+        if (it + 1) % log_every == 0 or it + 1 == iterations:  # the last step too: every run has a curve
             if live is not None:
                 for k, v in run.items():
                     if k != "point_iou" or points is not None:
-                        live.log_metric(f"train/{k}", v / log_every)
+                        live.log_metric(f"train/{k}", v / (it % log_every + 1))
                 live.next_step()
             run = dict.fromkeys(run, 0.0)
     model.eval()

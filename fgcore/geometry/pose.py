@@ -209,7 +209,7 @@ def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: 
     """Train a ``PoseNet`` on samples (dicts: cloud (M, 3) camera m, T_cam_obj (4, 4), scale s).
 
     Adam with cosine decay; ``live`` (a dvclive.Live or None) receives train/loss every
-    ``log_every`` iterations.
+    ``log_every`` iterations and at the last (the mean loss since the previous point).
     """
     if not samples:
         raise FuncGraspError("train_pose: no training views")
@@ -229,9 +229,9 @@ def train_pose_net(samples: list[dict], symmetric: bool, seed: int, iterations: 
         opt.step()
         sched.step()
         running += float(loss.detach())
-        if (it + 1) % log_every == 0:
+        if (it + 1) % log_every == 0 or it + 1 == iterations:  # the last step too: every run has a curve
             if live is not None:
-                live.log_metric("train/loss", running / log_every)
+                live.log_metric("train/loss", running / (it % log_every + 1))
                 live.next_step()
             running = 0.0
     model.eval()

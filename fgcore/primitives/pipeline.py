@@ -373,7 +373,7 @@ def train_category(
         live = Live(str(tmp / "dvclive"), save_dvc_exp=False, dvcyaml=None, report=None)
 
         def callback(step: int, loss: float, model) -> None:
-            if (step + 1) % cfg.log_every == 0:
+            if (step + 1) % cfg.log_every == 0 or step + 1 == cfg.iterations:  # the last step too: always a curve
                 live.step = step + 1  # dvclive's x axis = optimiser steps
                 live.log_metric("train/loss", loss)
                 if (step + 1) % cfg.eval_every == 0 or step + 1 == cfg.iterations:
