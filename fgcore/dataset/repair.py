@@ -79,6 +79,15 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int, max_faces: int = 20000)
     return out
 
 
+def _keep_largest(m: trimesh.Trimesh, parts: list, actions: list[str]) -> trimesh.Trimesh:
+    """The largest of ``parts`` (most faces, then area; ``m.split()``), recording the action, or ``m``
+    itself when it is one connected component."""
+    if len(parts) <= 1:
+        return m
+    actions.append(f"kept_largest_of_{len(parts)}_components")
+    return max(parts, key=lambda p: (len(p.faces), p.area))
+
+
 def repair(mesh: trimesh.Trimesh, keep_largest: bool = True, remesh_resolution: int = 0) -> Repaired:
     """Clean a mesh into a watertight, consistently wound, outward-facing volume.
 
@@ -116,9 +125,7 @@ def repair(mesh: trimesh.Trimesh, keep_largest: bool = True, remesh_resolution: 
             m = voxel_remesh(m, remesh_resolution)
             actions.append(f"voxel_remeshed:{remesh_resolution}")
             parts = m.split(only_watertight=False)
-        if len(parts) > 1:
-            actions.append(f"kept_largest_of_{len(parts)}_components")
-            m = max(parts, key=lambda p: (len(p.faces), p.area))
+        m = _keep_largest(m, parts, actions)
     if not m.is_winding_consistent:
         trimesh.repair.fix_winding(m)
         actions.append("fixed_winding")
@@ -130,10 +137,7 @@ def repair(mesh: trimesh.Trimesh, keep_largest: bool = True, remesh_resolution: 
     if not m.is_watertight and remesh_resolution > 0 and not any(a.startswith("voxel") for a in actions):
         m = voxel_remesh(m, remesh_resolution)
         actions.append(f"voxel_remeshed:{remesh_resolution}")
-        parts = m.split(only_watertight=False)
-        if len(parts) > 1:
-            actions.append(f"kept_largest_of_{len(parts)}_components")
-            m = max(parts, key=lambda p: (len(p.faces), p.area))
+        m = _keep_largest(m, m.split(only_watertight=False), actions)
     if not m.is_watertight:
         return Repaired(None, actions, "not_watertight")
     if m.volume < 0:
