@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from fgcore.errors import FuncGraspError
+from fgcore.evaluation.stats import Rate, mean_of_category_rates
 
 METHODS = ("funcgrasp", "fixed_transfer", "antipodal_cloud")
 
@@ -45,6 +46,24 @@ def unflatten(row: dict, method: str) -> dict:
         if k.startswith(prefix) and _is_number(value):  # "!" = not available (a running or failed experiment)
             _set(out, k[len(prefix):].split("."), value)
     return out
+
+
+def with_avg_intervals(tree: dict) -> dict:
+    """``tree`` ({mode: {category|avg: ...}}) with each "avg" given its ``omni_ci95`` / ``best_ci95``,
+    recomputed from the categories' intervals as the evaluate stage does
+    (``mean_of_category_rates``): ``dvc exp show`` drops list-valued metrics, so they never arrive."""
+    for per_cat in tree.values():
+        avg = per_cat.get("avg")
+        cats = [v for k, v in per_cat.items() if k != "avg" and isinstance(v, dict)]
+        if avg is None or not cats:
+            continue
+        for key in ("omni", "best"):
+            rates = [Rate(**{f: c[key][f] for f in ("value", "lo", "hi", "n")}) for c in cats
+                     if isinstance(c.get(key), dict) and all(f in c[key] for f in ("value", "lo", "hi", "n"))]
+            if f"{key}_ci95" not in avg and len(rates) == len(cats):
+                m = mean_of_category_rates(rates)
+                avg[f"{key}_ci95"] = [m.lo, m.hi]
+    return tree
 
 
 def _name(row: dict) -> str:
@@ -100,7 +119,7 @@ def experiments_summary(rows: list[dict], method: str = "funcgrasp") -> dict:
     for row in rows:
         tree = unflatten(row, method)
         if tree:
-            out[f"{method}@{_name(row)}"] = tree
+            out[f"{method}@{_name(row)}"] = with_avg_intervals(tree)
     return out
 
 
@@ -123,7 +142,7 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     if baseline_name not in names:
         raise FuncGraspError(f"dvc exp show: no experiment named {baseline_name!r} (have {', '.join(names)})")
     base = rows[names.index(baseline_name)]
-    summary = {f"{m}@{baseline_name}": unflatten(base, m) for m in ("antipodal_cloud", "fixed_transfer")}
+    summary = {f"{m}@{baseline_name}": with_avg_intervals(unflatten(base, m)) for m in ("antipodal_cloud", "fixed_transfer")}
     summary = {k: v for k, v in summary.items() if v}
     summary.update(experiments_summary(rows))
     found = {mode for v in summary.values() for mode in v}

@@ -63,6 +63,21 @@ def test_markdown_has_a_row_per_experiment_with_intervals_and_changed_params():
     assert "| robotiq | `gripper=robotiq_2f85` |" in experiments_markdown(hand, ("mug",))
 
 
+def test_the_average_gets_its_interval_from_the_categories_as_evaluate_computes_it():
+    """dvc exp show drops list metrics (the avg's omni_ci95): it is recomputed from the categories."""
+    from fgcore.evaluation.experiments import with_avg_intervals
+
+    tree = {"executed": {"mug": {"omni": {"value": 0.8, "lo": 0.6, "hi": 1.0, "n": 4}, "best": {"value": 1.0, "lo": 0.5, "hi": 1.0, "n": 4}},
+                         "bowl": {"omni": {"value": 0.6, "lo": 0.5, "hi": 0.7, "n": 4}, "best": {"value": 0.5, "lo": 0.2, "hi": 0.8, "n": 4}},
+                         "avg": {"omni": 0.7, "best": 0.75, "grasps_per_object": 10.0}}}
+    avg = with_avg_intervals(tree)["executed"]["avg"]
+    half = (0.2 ** 2 + 0.1 ** 2) ** 0.5 / 2  # root-sum-square of the half-widths over two categories
+    assert avg["omni_ci95"] == pytest.approx([0.7 - half, 0.7 + half])
+    assert avg["best_ci95"][1] == pytest.approx(min(1.0, 0.75 + (0.25 ** 2 + 0.3 ** 2) ** 0.5 / 2))
+    md = experiments_markdown([row("workspace", 0.706, {})], ("mug",))
+    assert "nan" not in md and "70.6% [61, 81] (700)" in md  # one category: the avg's interval is the category's
+
+
 def test_a_running_experiment_without_metrics_is_left_out():
     running = {"Experiment": "no-verify", "rev": "641e4de", "State": "Running", "funcgrasp.executed.avg.omni": "!",
                "funcgrasp.executed.mug.omni.value": "!"}
