@@ -11,7 +11,7 @@ def main(
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table of the augment stage (procedural mode)"),
     out: str = typer.Option("artifacts/annotate_source", help="output root; writes <out>/<category>/ atomically"),
 ) -> None:
-    """Make artifacts/annotate_source/<category>: source_grasps.parquet, source.h5, mesh.ply, metrics.json, grasps.png, grasps.mcap."""
+    """Make artifacts/annotate_source/<category>: source_grasps.parquet, source.h5, mesh.ply, grasps.png, grasps.mcap; <category>.metrics.json beside it."""
     from pathlib import Path
 
     from fgcore import gripper

@@ -11,7 +11,7 @@ def main(
     objects: str = typer.Option("artifacts/augment/objects.parquet", help="objects table from `augment`"),
     out: str = typer.Option("", help="output folder (default artifacts/fit_primitives/<category>; replaced atomically)"),
 ) -> None:
-    """Make artifacts/fit_primitives/<category>: decoder.pt, primitives/labels/shapes.parquet, metrics.json, PNG."""
+    """Make artifacts/fit_primitives/<category>: decoder.pt, primitives/labels/shapes.parquet, PNG; <category>.metrics.json beside it."""
     from fgcore.config import load_stage
     from fgcore.primitives.config import FitPrimitivesConfig
     from fgcore.primitives.pipeline import run_fit_primitives

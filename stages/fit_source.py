@@ -13,7 +13,7 @@ def main(
     out: str = typer.Option("artifacts/fit_source", help="output root; writes <out>/<category>/ atomically"),
     simulate: bool = typer.Option(True, help="simulate the inferred grasps (sim_* metrics)"),
 ) -> None:
-    """Make artifacts/fit_source/<category>: nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap."""
+    """Make artifacts/fit_source/<category>: nsgf.pt, field.npz, grasps.parquet, field.png, field.mcap; <category>.metrics.json, .history.csv beside it."""
     from pathlib import Path
 
     from fgcore import gripper

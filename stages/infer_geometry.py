@@ -14,7 +14,7 @@ def main(
     root: str = typer.Option(".", help="folder the objects table's mesh paths are relative to (the repo root)"),
     out: str = typer.Option("artifacts/infer_geometry", help="output root; writes <out>/<category>/"),
 ) -> None:
-    """Make artifacts/infer_geometry/<category>: geometry.parquet, meshes/, fields/, scene.mcap, completion.png, metrics.json."""
+    """Make artifacts/infer_geometry/<category>: geometry.parquet, meshes/, fields/, scene.mcap, completion.png; <category>.metrics.json beside it."""
     from pathlib import Path
 
     from fgcore.artifacts import SIDECARS, atomic_dir, require

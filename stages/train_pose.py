@@ -13,7 +13,7 @@ def main(
     root: str = typer.Option(".", help="folder the objects table's mesh paths are relative to (the repo root)"),
     out: str = typer.Option("artifacts/train_pose", help="output root; writes <out>/<category>/"),
 ) -> None:
-    """Make artifacts/train_pose/<category>: model.pt, metrics.json (test split), dvclive/."""
+    """Make artifacts/train_pose/<category>: model.pt; beside it <category>.metrics.json (test split) and <category>.curves/."""
     from pathlib import Path
 
     from fgcore.artifacts import SIDECARS, atomic_dir, require

@@ -12,7 +12,7 @@ def main(
     fit: str = typer.Option("", help="fit_primitives folder (default artifacts/fit_primitives/<category>)"),
     out: str = typer.Option("", help="output folder (default artifacts/train_segmentation/<category>; replaced atomically)"),
 ) -> None:
-    """Make artifacts/train_segmentation/<category>: model.pt, metrics.json, dvclive curves, PNG."""
+    """Make artifacts/train_segmentation/<category>: model.pt, PNG; beside it <category>.metrics.json and <category>.curves/."""
     from fgcore.config import load_stage
     from fgcore.primitives.config import TrainSegmentationConfig
     from fgcore.primitives.pipeline import run_train_segmentation

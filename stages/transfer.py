@@ -11,7 +11,7 @@ def main(
     artifacts: str = typer.Option("artifacts", help="root of the upstream artifacts"),
     out: str = typer.Option("artifacts/transfer", help="output root; writes <out>/<category>/ atomically"),
 ) -> None:
-    """Make artifacts/transfer/<category>: targets.parquet, grasps/<view>/<method>.parquet, nsgf/, figures/, scene.mcap, metrics.json."""
+    """Make artifacts/transfer/<category>: targets.parquet, grasps/<view>/<method>.parquet, nsgf/, figures/, scene.mcap; <category>.metrics.json beside it."""
     from pathlib import Path
 
     from fgcore import gripper
