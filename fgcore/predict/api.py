@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore import artifacts as fg_artifacts
 from fgcore import gripper
 from fgcore.config import rng as make_rng
 from fgcore.errors import FuncGraspError
@@ -31,13 +32,6 @@ from fgcore.predict.core import PredictResult, predict
 from fgcore.predict.frame import Observation, ObservedView, observe_arrays
 from fgcore.predict.ros2 import write_ros2_grasps
 from fgcore.predict.settings import Settings, settings_for
-
-
-def _artifacts():
-    """``fgcore.artifacts``, imported on first use (it imports pyarrow)."""
-    from fgcore import artifacts  # deferred: heavy optional dependency (pyarrow)
-
-    return artifacts
 
 
 @dataclass
@@ -87,9 +81,9 @@ class Grasps:
         import h5py  # deferred: heavy optional dependency
 
         path = Path(path)
-        with _artifacts().atomic_path(path.parent / mesh_file) as tmp:
+        with fg_artifacts.atomic_path(path.parent / mesh_file) as tmp:
             self.result.mesh.export(tmp, file_type=Path(mesh_file).suffix[1:] or "ply")
-        with _artifacts().atomic_path(path) as tmp:
+        with fg_artifacts.atomic_path(path) as tmp:
             with h5py.File(tmp, "w", track_order=True) as h5:
                 h5.create_dataset("grasps/transforms", data=self.T_obj_gripper)
                 h5.create_dataset("grasps/qualities/funcgrasp/confidence", data=self.score)
@@ -107,7 +101,7 @@ class Grasps:
         ``allow_pickle=False``): ``pred_grasps_cam`` (N, 4, 4), ``scores`` (N,), ``contact_pts``
         (N, 3) camera frame, ``gripper_openings`` (N,). Atomic."""
         path = Path(path)
-        with _artifacts().atomic_path(path) as tmp:
+        with fg_artifacts.atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(fh, pred_grasps_cam=self.T_cam_gripper, scores=self.score, contact_pts=self.contact_cam,
                          gripper_openings=self.width)

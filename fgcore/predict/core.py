@@ -9,7 +9,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import trimesh
 
+from fgcore import artifacts as fg_artifacts
+from fgcore import grasps as fg_grasps
 from fgcore.errors import FuncGraspError
 from fgcore.predict.bundle import Bundle, Models, load_models
 from fgcore.predict.frame import Observation, ObservedView, observe
@@ -20,9 +23,9 @@ from fgcore.transforms import table_plane
 log = logging.getLogger(__name__)
 
 
-# Heavy optional dependencies are imported on first use, each in one place, so that
-# ``import fgcore.predict`` stays light: the helpers below for those several functions use (torch,
-# trimesh, and the fgcore modules that import torch or pyarrow), a local import for the others.
+# torch and the fgcore modules that import it are imported on first use, each in one place (the
+# helpers below), so that ``import fgcore.predict`` loads no torch. trimesh and pyarrow are not
+# deferred: ``fgcore.sim`` (imported above for the runner) loads both.
 
 
 def _torch():
@@ -31,28 +34,10 @@ def _torch():
     return torch
 
 
-def _trimesh():
-    import trimesh  # deferred: heavy optional dependency
-
-    return trimesh
-
-
 def _pipeline():
     from fgcore.transfer import pipeline  # deferred: heavy optional dependency (torch)
 
     return pipeline
-
-
-def _artifacts():
-    from fgcore import artifacts  # deferred: heavy optional dependency (pyarrow)
-
-    return artifacts
-
-
-def _grasps():
-    from fgcore import grasps  # deferred: heavy optional dependency (pyarrow)
-
-    return grasps
 
 
 @dataclass
@@ -87,8 +72,8 @@ class PredictResult:
 
     def poses(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(T_obj_gripper (N,4,4), T_cam_gripper (N,4,4), width (N,)) in rank order."""
-        T, w = _grasps().poses_and_widths(self.grasps)
-        return T, _artifacts().arrow_to_poses(self.grasps.column("T_cam_gripper")), w
+        T, w = fg_grasps.poses_and_widths(self.grasps)
+        return T, fg_artifacts.arrow_to_poses(self.grasps.column("T_cam_gripper")), w
 
 
 def decimate(mesh, max_faces: int):
@@ -101,7 +86,7 @@ def decimate(mesh, max_faces: int):
     d = m.simplify_quadric_decimation(target_number_of_triangles=int(max_faces))
     d.remove_degenerate_triangles()
     d.remove_unreferenced_vertices()
-    out = _trimesh().Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
+    out = trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
     if len(out.faces) < 4 or out.area <= 0:
         return mesh
     return out
@@ -126,15 +111,15 @@ def _rerank(table, keep: np.ndarray, T_cam: np.ndarray):
     import pyarrow as pa  # deferred: heavy optional dependency
 
     idx = np.flatnonzero(keep)
-    t = _grasps().keep_ranked(table, keep)
-    col = _artifacts().poses_to_arrow(T_cam[idx]) if len(idx) else pa.nulls(0, t.schema.field("T_cam_gripper").type)
+    t = fg_grasps.keep_ranked(table, keep)
+    col = fg_artifacts.poses_to_arrow(T_cam[idx]) if len(idx) else pa.nulls(0, t.schema.field("T_cam_gripper").type)
     return t.set_column(t.schema.get_field_index("T_cam_gripper"), t.schema.field("T_cam_gripper"), col)
 
 
 def _empty_transfer(reason: str):
     """A TargetResult with no grasps and the reason (transfer could not fine-tune on this frame)."""
     stats = {"transfer_error": reason, **{k: 0.0 for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer", "s_verify")}}
-    return _pipeline().TargetResult(_grasps().make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
+    return _pipeline().TargetResult(fg_grasps.make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
 
 
 def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
@@ -151,7 +136,7 @@ def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
     mesh = sf.mesh(g.mise_base_resolution, g.mise_steps, g.threshold)
     if len(mesh.faces) == 0:
         raise FuncGraspError(f"view {view.view_id}: the completed shape is empty (no occupancy >= {g.threshold}); is the category right?")
-    assert isinstance(mesh, _trimesh().Trimesh)
+    assert isinstance(mesh, trimesh.Trimesh)
     n_faces_full = len(mesh.faces)
     if settings.predict.mesh_faces and len(mesh.faces) > settings.predict.mesh_faces:
         mesh = decimate(mesh, settings.predict.mesh_faces)
@@ -162,7 +147,7 @@ def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
 def _table_check(grasps, sf, view, settings: Settings, tcfg):
     """Drop grasps below the observed table -> (re-ranked table, T_world_gripper (N, 4, 4) of all
     transferred grasps, keep (N,) bool)."""
-    T_obj, w = _grasps().poses_and_widths(grasps)
+    T_obj, w = fg_grasps.poses_and_widths(grasps)
     T_cam = sf.T_cam_obj @ T_obj if len(T_obj) else np.zeros((0, 4, 4))
     T_world = view.T_world_cam @ T_cam if len(T_obj) else np.zeros((0, 4, 4))
     keep = np.ones(len(T_obj), bool)
