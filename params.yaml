@@ -213,6 +213,7 @@ fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/ns
     table_clearance: 0.0    # m
     surface_points: 4096    # object points tested against the gripper boxes
     penetration_tolerance: 0.002  # m
+    observed_points: 4096   # unused here: the source is a known mesh, no view (transfer.infer uses it)
     contact_cone_deg: 45.0  # drop grasps whose closing axis is > this from a contact's normal (atan of sim.friction 1.0; 90 = off)
     collision_rolls_deg: []   # colliding grasps retried rolled about their closing axis by these angles (deg); [] = dropped
   field_views: 1            # rendered views fused for the source's ShapeField
@@ -292,6 +293,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
     table_clearance: 0.0
     surface_points: 4096
     penetration_tolerance: 0.002
+    observed_points: 4096   # observed depth points (the view's cloud, estimated frame) the open hand must also clear; 0 = off (paper)
     contact_cone_deg: 45.0
     collision_rolls_deg: []
   baselines: true

@@ -59,6 +59,13 @@ class InferConfig:
     occupancy test of box points misses walls thinner than their spacing (bowls, mug rims); 0 = off."""
     penetration_tolerance: float = 0.002
     """Surface points may enter the boxes this deep (m), as the simulator's initial-collision test."""
+    observed_points: int = 4096
+    """When the caller gives the observed depth points (``infer_grasps(observed=...)``: the view's
+    partial cloud in the estimated frame), at most this many of them (a seeded sample) are tested
+    against the boxes as surface points too: they lie on the true surface whatever the pose and
+    completion errors, so a hand around one starts in collision when executed. On Table I's scored
+    grasps (executed) 19 of 45 with an observed point in the open hand held against 1,203 of 1,324
+    without, and all four failing bowl best grasps had one; 0 = off (the paper)."""
     collision_rolls_deg: tuple[float, ...] = ()
     """A grasp whose hand collides (object or table) is tried again rolled about its closing axis by
     these angles (deg, in order, each from the predicted pose; the contacts stay where they are)
@@ -77,6 +84,7 @@ class InferConfig:
         check(0 < self.collision_level < 1, "collision_level", "must be in (0, 1)")
         check(self.surface_points >= 0, "surface_points", "must be >= 0")
         check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
+        check(self.observed_points >= 0, "observed_points", "must be >= 0")
         check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
         check(all(-180 < r < 180 and r != 0 for r in self.collision_rolls_deg), "collision_rolls_deg",
               "angles must be non-zero and within (-180, 180) degrees")
@@ -194,6 +202,19 @@ def roll_free(T: np.ndarray, width: np.ndarray, hit: np.ndarray, rolls_deg, coll
     return T, hit, used
 
 
+def observed_sample(observed: np.ndarray | None, n: int, rng: np.random.Generator) -> np.ndarray:
+    """At most ``n`` of the (P, 3) ``observed`` points (a seeded sample without replacement, in
+    their order; all of them when P <= n) -> (min(P, n), 3) float32; (0, 3) when None or n = 0.
+    Draws from ``rng`` only when it subsamples."""
+    if observed is None or n == 0:
+        return np.zeros((0, 3), np.float32)
+    pts = np.asarray(observed, np.float64).reshape(-1, 3)
+    pts = pts[np.isfinite(pts).all(axis=1)]
+    if len(pts) > n:
+        pts = pts[np.sort(rng.choice(len(pts), n, replace=False))]
+    return pts.astype(np.float32)
+
+
 def _padded_bounds(mesh: trimesh.Trimesh, pad: float = 0.01) -> np.ndarray:
     """(2, 3) mesh bounds grown by ``pad`` (m): a completed occupancy beyond them is ~0."""
     return np.asarray(mesh.bounds, np.float64) + np.array([[-pad], [pad]])
@@ -214,6 +235,19 @@ def _collision_check(T, width, occupancy_fn, table, cfg: InferConfig, bounds, su
     return T, hit_obj & still, hit_tab & still, int((used != 0).sum())
 
 
+def _ranked_table(T: np.ndarray, width: np.ndarray, logit: np.ndarray, confidence_fn: PointFn, object_id, origin: str) -> pa.Table:
+    """(N, 4, 4) grasps, (N,) widths and validity logits -> their ``grasps/v1`` table in order of
+    the shape-aware confidence (mean of ``confidence_fn`` at both contacts; stable, rank 0 = best)."""
+    c = gripper.contacts(T, width)
+    conf = 0.5 * (confidence_fn(torch.as_tensor(c[:, 0], dtype=torch.float32)) + confidence_fn(torch.as_tensor(c[:, 1], dtype=torch.float32)))
+    conf = conf.detach().numpy().astype(np.float64)
+    order = np.lexsort((np.arange(len(conf)), -conf))  # stable: ties keep sampling order
+    rank = np.empty(len(conf), np.int64)
+    rank[order] = np.arange(len(conf))
+    return make_grasps_table(T[order], width[order], object_id=object_id, origin=origin, validity=logit[order],
+                             confidence=conf[order], rank=rank[order])
+
+
 def infer_grasps(
     model: NSGF,
     mesh: trimesh.Trimesh,
@@ -227,12 +261,15 @@ def infer_grasps(
     table=None,
     object_id: str | None = None,
     origin: str = "nsgf",
+    observed: np.ndarray | None = None,
 ) -> tuple[pa.Table, dict]:
     """Dense, ranked, collision-free grasps of the NSGF on ``mesh`` (canonical frame, metres).
 
     ``scale``: bbox diagonal used to normalise points (default: the mesh's);
     ``table``: the table plane in the mesh frame (a height or [n, d], see ``as_table_plane``;
-    default: z = the mesh's lowest point). Returns the ``grasps/v1`` table
+    default: z = the mesh's lowest point); ``observed``: (P, 3) observed surface points in the
+    mesh frame (``observed_sample``), tested against the hand as the mesh's surface points are.
+    Returns the ``grasps/v1`` table
     (rank 0 = best; ``validity`` = q logit, ``confidence`` = shape-aware confidence) and counts /
     timings (ms) of each step (``ms_collision`` includes the friction-cone test).
     """
@@ -256,6 +293,9 @@ def infer_grasps(
     f = found.numpy()
     T = gripper.grasp_pose(kp[f], ka[f], kb[f], w.numpy()[f])
     surface = sample_surface(mesh, cfg.surface_points, rng, np.float32)[0] if cfg.surface_points else None
+    seen = observed_sample(observed, cfg.observed_points, rng)
+    if len(seen):
+        surface = seen if surface is None else np.concatenate([surface, seen.astype(surface.dtype)])
     wf = w.numpy()[f].astype(np.float64)
     T, hit_obj, hit_tab, n_rolled = _collision_check(T, wf, occupancy_fn, table, cfg, _padded_bounds(mesh), surface)
     ok = ~(hit_obj | hit_tab)
@@ -266,14 +306,7 @@ def infer_grasps(
     t3 = time.perf_counter()
     T, width = T[ok], wf[ok]
     logit = out.logit[keep].numpy()[f][ok].astype(np.float64)
-    c = gripper.contacts(T, width)
-    conf = 0.5 * (confidence_fn(torch.as_tensor(c[:, 0], dtype=torch.float32)) + confidence_fn(torch.as_tensor(c[:, 1], dtype=torch.float32)))
-    conf = conf.detach().numpy().astype(np.float64)
-    order = np.lexsort((np.arange(len(conf)), -conf))  # stable: ties keep sampling order
-    rank = np.empty(len(conf), np.int64)
-    rank[order] = np.arange(len(conf))
-    T, width, logit, conf, rank = T[order], width[order], logit[order], conf[order], rank[order]
-    table = make_grasps_table(T, width, object_id=object_id, origin=origin, validity=logit, confidence=conf, rank=rank)
+    table = _ranked_table(T, width, logit, confidence_fn, object_id, origin)
     t4 = time.perf_counter()
     stats = {
         "n_points": int(cfg.n_points),

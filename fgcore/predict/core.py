@@ -202,7 +202,8 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     try:
         res = pipeline.transfer_target(models.source, mesh, sf, models.segmentation, tcfg, settings.sim, runner, rng,
                                        object_id=view.object_id or "observation", progress=progress, centres_tgt=centres,
-                                       table=table_plane(view.T_world_cam @ sf.T_cam_obj))
+                                       table=table_plane(view.T_world_cam @ sf.T_cam_obj),
+                                       observed=pipeline.observed_in(view, sf.T_cam_obj))
     except FuncGraspError as exc:
         if "transferred grasps" not in str(exc):
             raise

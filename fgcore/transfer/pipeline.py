@@ -15,7 +15,9 @@ For one target with a completed shape (``ShapeField`` + its mesh, metric canonic
    (with ~30 survivors on a bottle that left no valid point at all; measured); the validity BCE
    is class-balanced (``fit.balance_validity``) because survivors are often a few percent;
 5. query it at ``infer.n_points`` surface points: valid, collision-free, ranked grasps (ablation
-   A1 keeps the coarse width instead of the width search on the completed occupancy);
+   A1 keeps the coarse width instead of the width search on the completed occupancy); the
+   collision check keeps the hand off the completed mesh and, when given, off the observed depth
+   points (``infer.observed_points``; not in the paper);
 6. simulate the ``verify_top`` best-ranked on the completed mesh and put those that hold first
    (``verify_top``; not in the paper, which ranks by the shape-aware confidence alone).
 
@@ -44,6 +46,7 @@ from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets, check_mesh
 from fgcore.primitives.infer import primitive_centres
 from fgcore.sim import REASONS, GraspSimulator, object_spec, run_trials, start_free
+from fgcore.transforms import apply, invert
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
 from fgcore.nsgf.surface import closest_fn, exit_fn
 
@@ -179,6 +182,12 @@ def prepare_source(mesh, shape_field, model, seg_model, labels_T, labels_w, cfg:
     return Source(mesh, shape_field, model, centres, T, w, labels_T, labels_w)
 
 
+def observed_in(view, T_cam_obj: np.ndarray) -> np.ndarray:
+    """(P, 3) the view's partial cloud (camera frame) in the frame of ``T_cam_obj`` (4, 4; the
+    estimated metric canonical frame of a completed target) for ``transfer_target(observed=...)``."""
+    return apply(invert(np.asarray(T_cam_obj, np.float64)), view.partial_cloud().astype(np.float64))
+
+
 def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False):
     """Simulate the ``cfg.verify_top`` best-ranked grasps on the completed ``mesh`` and move the
     ones that hold to the front (each group keeps its confidence order) -> (table, how many held)."""
@@ -289,13 +298,15 @@ def _fixed_transfer(source: Source, centres_tgt: np.ndarray, closest, exits, cfg
 
 def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferConfig, sim_config, runner, rng, *,
                     object_id: str | None = None, progress: bool = False, centres_tgt: np.ndarray | None = None,
-                    table=None) -> TargetResult:
+                    table=None, observed: np.ndarray | None = None) -> TargetResult:
     """Transfer the source NSGF to one completed target (metric canonical frame of the estimate).
 
     ``centres_tgt`` (S, 3): the target's primitive centres when already known; otherwise they are
     computed with ``seg_model`` from ``cfg.primitive_points`` surface points. ``table``: the
     observed table plane in that frame (``fgcore.transforms.table_plane`` of T_world_cam @
     T_cam_obj_est) for the inference's table check; None = z at the completed mesh's lowest point.
+    ``observed``: (P, 3) the view's partial cloud in that frame; the inference's collision check
+    also keeps the hand off ``cfg.infer.observed_points`` of them (None = the completed mesh only).
     """
     times = {}
     t0 = time.perf_counter()
@@ -323,7 +334,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     times["s_finetune"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, table=table, object_id=object_id, origin="funcgrasp")
+    table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, table=table, object_id=object_id, origin="funcgrasp",
+                              observed=observed)
     times["s_infer"] = time.perf_counter() - t
     stats.update({f"infer_{k}": v for k, v in inf.items()})
 

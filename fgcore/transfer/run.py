@@ -39,7 +39,7 @@ from fgcore.primitives.segnet import load_segnet
 from fgcore.schemas import GEOMETRY_SCHEMA, TARGETS_SCHEMA  # noqa: F401 (re-exported)
 from fgcore.sim import make_runner
 from fgcore.transfer.fanout import map_targets
-from fgcore.transfer.pipeline import TransferConfig, prepare_source, transfer_target
+from fgcore.transfer.pipeline import TransferConfig, observed_in, prepare_source, transfer_target
 from fgcore.transforms import invert, table_plane
 from fgcore.views import read_views
 from fgcore.viz.scene import SceneWriter
@@ -168,8 +168,9 @@ def compute_target(shared: TransferShared, job: TargetJob, runner) -> TargetOutc
         return TargetOutcome(anti, error=job.error)
     try:
         plane = table_plane(job.view.T_world_cam @ job.field.T_cam_obj) if job.view is not None else None
+        seen = observed_in(job.view, job.field.T_cam_obj) if job.view is not None else None
         res = transfer_target(shared.source, job.mesh, job.field, shared.seg, cfg, shared.sim_config, runner,
-                              make_rng(base, "transfer", category, vid), object_id=row["object_id"], table=plane)
+                              make_rng(base, "transfer", category, vid), object_id=row["object_id"], table=plane, observed=seen)
     except FuncGraspError as exc:
         return TargetOutcome(anti, error=str(exc))
     return TargetOutcome(anti, res, job.mesh)

@@ -11,7 +11,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.grasps import poses_and_widths
 from fgcore.nsgf.fields import CylinderField
 from fgcore.nsgf.fit import FitConfig, evaluate_nsgf, fit_nsgf
-from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps
+from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps, observed_sample
 from fgcore.nsgf.model import NSGFConfig, build_model
 from fgcore.nsgf.surface import closest_fn, contact_angles
 from fgcore.nsgf.targets import TargetConfig, build_targets
@@ -170,3 +170,42 @@ def test_roll_about_the_closing_axis_keeps_the_contacts_and_frees_a_grasp():
     assert used[1] == 0 and np.array_equal(out[1], free_pose[0])  # a free grasp is left alone
     assert used[0] == 90.0 and not collide(out[:1], w)[0]  # 30 deg still reaches under the table
     assert np.allclose(gripper.contacts(out[:1], w), gripper.contacts(T3, w))
+
+
+def test_observed_points_in_the_open_hand_drop_exactly_those_grasps(fitted):
+    """Observed depth points are the true surface: a grasp whose open hand holds one (deeper than
+    the penetration tolerance) is dropped, every other grasp is kept in the same order."""
+    mesh, _, model, _, _ = fitted
+    cfg = InferConfig(n_points=2000)
+    args = (model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence)
+    plain, pstats = infer_grasps(*args, cfg, np.random.default_rng(0), object_id="cyl")
+    # a pole the completed shape does not know, 1.5 cm beside the cylinder's +x side
+    z = np.linspace(-H_CYL / 2, H_CYL / 2, 60)
+    pole = np.stack([np.full_like(z, R_CYL + 0.015), np.zeros_like(z), z], 1)
+    seen, sstats = infer_grasps(*args, cfg, np.random.default_rng(0), object_id="cyl", observed=pole)
+    T, w = (a.copy() for a in poses_and_widths(plain))
+    w_open = np.minimum(w + cfg.pregrasp_margin, gripper.MAX_WIDTH)
+    around = gripper.points_in_hand(T, w_open, pole, cfg.penetration_tolerance)
+    assert 0 < around.sum() < len(T)
+    Ts, ws = poses_and_widths(seen)
+    assert np.array_equal(Ts, T[~around]) and np.array_equal(ws, w[~around])
+    assert seen.column("confidence").to_pylist() == np.asarray(plain.column("confidence"))[~around].tolist()
+    assert seen.column("rank").to_pylist() == list(range(seen.num_rows))
+    assert sstats["n_collision_object"] == pstats["n_collision_object"] + int(around.sum())
+    # off (0 points) or no observation: the plain result; a subsample is seeded
+    off, _ = infer_grasps(*args, dataclasses.replace(cfg, observed_points=0), np.random.default_rng(0), object_id="cyl", observed=pole)
+    assert off.equals(plain)
+    a, _ = infer_grasps(*args, dataclasses.replace(cfg, observed_points=20), np.random.default_rng(3), object_id="cyl", observed=pole)
+    b, _ = infer_grasps(*args, dataclasses.replace(cfg, observed_points=20), np.random.default_rng(3), object_id="cyl", observed=pole)
+    assert a.equals(b)
+
+
+def test_observed_sample_is_seeded_and_never_draws_when_it_keeps_all():
+    pts = np.random.default_rng(0).normal(size=(100, 3))
+    pts[5] = np.nan
+    rng = np.random.default_rng(1)
+    assert np.array_equal(observed_sample(pts, 200, rng), pts[np.isfinite(pts).all(1)].astype(np.float32))
+    assert rng.integers(1 << 30) == np.random.default_rng(1).integers(1 << 30)  # nothing drawn
+    s1, s2 = observed_sample(pts, 10, np.random.default_rng(2)), observed_sample(pts, 10, np.random.default_rng(2))
+    assert s1.shape == (10, 3) and np.array_equal(s1, s2)
+    assert observed_sample(None, 10, rng).shape == (0, 3) and observed_sample(pts, 0, rng).shape == (0, 3)
