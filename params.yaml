@@ -292,7 +292,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
     collision_level: 0.4
     table_clearance: 0.0
     surface_points: 4096
-    penetration_tolerance: 0.002
+    penetration_tolerance: -0.002  # m; negative = the hand must clear the completed surface and the observed points by 2 mm (the simulator's parts bulge into cavities)
     observed_points: 4096   # observed depth points (the view's cloud, estimated frame) the open hand must also clear; 0 = off (paper)
     contact_cone_deg: 45.0
     collision_rolls_deg: []

@@ -73,6 +73,10 @@ def test_points_in_hand_known_answers():
     # 1 mm inside the left finger's inner face (x = -0.02): a hit, but not with a 2 mm tolerance
     graze = np.array([[-0.021, 0.0, 0.085]])
     assert g.points_in_hand(T, w, graze)[0] and not g.points_in_hand(T, w, graze, tolerance=0.002)[0]
+    # 1 mm short of that face: a miss, but a hit with a negative tolerance (a 2 mm clearance)
+    near = np.array([[-0.019, 0.0, 0.085]])
+    assert not g.points_in_hand(T, w, near)[0] and g.points_in_hand(T, w, near, tolerance=-0.002)[0]
+    assert not g.points_in_hand(T, w, near, tolerance=-0.0005)[0]
     # poses move the boxes: the same point, hand translated 10 cm along x, misses
     T2 = np.eye(4)[None].copy()
     T2[0, 0, 3] = 0.3

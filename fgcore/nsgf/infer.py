@@ -58,7 +58,11 @@ class InferConfig:
     """Object surface points tested against the gripper's boxes (``gripper.points_in_hand``): the
     occupancy test of box points misses walls thinner than their spacing (bowls, mug rims); 0 = off."""
     penetration_tolerance: float = 0.002
-    """Surface points may enter the boxes this deep (m), as the simulator's initial-collision test."""
+    """Surface points may enter the boxes this deep (m); negative: the boxes are grown by that
+    much, so the hand must clear the surface points by it. The simulator's start test lets the
+    hand 1 mm into the object's convex parts, which bulge up to 4 / 7 mm beyond a mug's / bowl's
+    inner wall (p95 2.7 / 5.1 mm on one of each, docs/evaluation.md), so on a cavity a hand has to clear the true
+    wall by ~2 mm to start free (``transfer.infer`` uses -0.002)."""
     observed_points: int = 4096
     """When the caller gives the observed depth points (``infer_grasps(observed=...)``: the view's
     partial cloud in the estimated frame), at most this many of them (a seeded sample) are tested
@@ -83,7 +87,7 @@ class InferConfig:
         check(self.collision_spacing > 0, "collision_spacing", "must be > 0")
         check(0 < self.collision_level < 1, "collision_level", "must be in (0, 1)")
         check(self.surface_points >= 0, "surface_points", "must be >= 0")
-        check(self.penetration_tolerance >= 0, "penetration_tolerance", "must be >= 0")
+        check(-0.02 <= self.penetration_tolerance <= 0.01, "penetration_tolerance", "must be in [-0.02, 0.01] m")
         check(self.observed_points >= 0, "observed_points", "must be >= 0")
         check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
         check(all(-180 < r < 180 and r != 0 for r in self.collision_rolls_deg), "collision_rolls_deg",
