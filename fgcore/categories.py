@@ -4,8 +4,10 @@ params.yaml's ``categories`` section maps a name to a ``Category``: its up axis,
 size, where its meshes come from (a procedural generator of ``fgcore.dataset.procedural``, a
 ShapeNetCore synset, an ACRONYM file prefix, or a folder of mesh files), the TransGrasp
 augmentation family, and its source object for the ACRONYM labelling profile. ``base.categories``
-picks the ones a run uses. Adding a category is a params.yaml entry (README, "Add a category");
-``tests/test_e2e.py`` runs the tiny DAG on a category the code has never heard of.
+picks the ones a run uses. ``fgcore.config.load_registry`` reads the section (this module imports
+only ``fgcore.errors``, so ``fgcore.config`` can import it). Adding a category is a params.yaml
+entry (README, "Add a category"); ``tests/test_e2e.py`` runs the tiny DAG on a category the code
+has never heard of.
 
 The built-in entries (``BUILTIN``) are the paper's mug, bowl and bottle and equal params.yaml
 (``tests/test_config.py``).
@@ -15,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
 
 from fgcore.errors import ConfigError
 
@@ -94,30 +95,6 @@ BUILTIN: dict[str, Category] = {
                        acronym_source="../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5"),
 }
 """The paper's categories (TransGrasp's source objects); params.yaml spells the same entries."""
-
-
-def load_registry(data: Mapping[str, Any] | None, section: str = "categories") -> dict[str, Category]:
-    """The registry from params.yaml's ``categories`` mapping (None: ``BUILTIN``); one-line errors.
-
-    The mapping is the whole registry (only the categories it names); an entry of a built-in
-    name given in part keeps that built-in's other fields."""
-    # deferred: import cycle (fgcore.config imports this module at its top)
-    from fgcore.config import from_dict
-
-    if data is None:
-        return dict(BUILTIN)
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{section}: expected a mapping of category names, got {type(data).__name__}")
-    out = {}
-    for name, entry in data.items():
-        _check(isinstance(name, str) and name.isidentifier() and name.islower(), section,
-               f"category names must be lower-case identifiers (file and stage names), got {name!r}")
-        out[name] = from_dict(Category, entry, f"{section}.{name}", base=BUILTIN.get(name))  # a built-in keeps its own defaults
-    _check(bool(out), section, "must define at least one category")
-    prefixes = [c.acronym_prefix for c in out.values() if c.acronym_prefix]
-    dup = sorted({p for p in prefixes if prefixes.count(p) > 1})
-    _check(not dup, section, f"acronym_prefix {dup[0] if dup else ''!r} is used by two categories")
-    return out
 
 
 def by_acronym_prefix(registry: Mapping[str, Category]) -> dict[str, str]:

@@ -35,7 +35,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from fgcore.categories import BUILTIN, Category, load_registry
+from fgcore.categories import BUILTIN, Category
 from fgcore.errors import ConfigError
 
 T = TypeVar("T")
@@ -243,6 +243,27 @@ def load_params(path: str | Path = "params.yaml", extra: tuple[str, ...] = ()) -
         raise ConfigError(f"{path}: expected a mapping of sections at the top level")
     check_sections(data, str(path), extra)
     return data
+
+
+def load_registry(data: Mapping[str, Any] | None, section: str = "categories") -> dict[str, Category]:
+    """The registry from params.yaml's ``categories`` mapping (None: ``BUILTIN``); one-line errors.
+
+    The mapping is the whole registry (only the categories it names); an entry of a built-in
+    name given in part keeps that built-in's other fields."""
+    if data is None:
+        return dict(BUILTIN)
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{section}: expected a mapping of category names, got {type(data).__name__}")
+    out = {}
+    for name, entry in data.items():
+        check(isinstance(name, str) and name.isidentifier() and name.islower(), section,
+              f"category names must be lower-case identifiers (file and stage names), got {name!r}")
+        out[name] = from_dict(Category, entry, f"{section}.{name}", base=BUILTIN.get(name))  # a built-in keeps its own defaults
+    check(bool(out), section, "must define at least one category")
+    prefixes = [c.acronym_prefix for c in out.values() if c.acronym_prefix]
+    dup = sorted({p for p in prefixes if prefixes.count(p) > 1})
+    check(not dup, section, f"acronym_prefix {dup[0] if dup else ''!r} is used by two categories")
+    return out
 
 
 def load_base(params: Mapping[str, Any]) -> BaseConfig:

@@ -117,7 +117,8 @@ def test_code_defaults_equal_params_yaml(section):
     cls = section_class(section)
     data = load_params(ROOT / "params.yaml")[section]
     if section == "categories":  # a mapping name -> Category: the built-ins, every field spelt
-        from fgcore.categories import BUILTIN, load_registry
+        from fgcore.categories import BUILTIN
+        from fgcore.config import load_registry
 
         assert list(data) == list(BUILTIN)
         for name, spec in BUILTIN.items():
