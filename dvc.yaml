@@ -12,6 +12,7 @@ stages:
       - fgcore/errors.py
       - fgcore/geometry/__init__.py
       - fgcore/geometry/sampling.py
+      - fgcore/lazy.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - stages/augment.py
@@ -35,6 +36,7 @@ stages:
       - fgcore/dataset/objects.py
       - fgcore/errors.py
       - fgcore/gripper.py
+      - fgcore/lazy.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views
@@ -68,6 +70,7 @@ stages:
       - fgcore/geometry/sampling.py
       - fgcore/grasps.py
       - fgcore/gripper.py
+      - fgcore/lazy.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views
@@ -97,6 +100,7 @@ stages:
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/lazy.py
       - fgcore/render/__init__.py
       - fgcore/render/camera.py
       - fgcore/render/config.py
@@ -135,6 +139,7 @@ stages:
       - fgcore/dataset/__init__.py
       - fgcore/dataset/objects.py
       - fgcore/errors.py
+      - fgcore/lazy.py
       - fgcore/render/__init__.py
       - fgcore/render/camera.py
       - fgcore/render/config.py
@@ -176,6 +181,7 @@ stages:
       - fgcore/dataset/objects.py
       - fgcore/errors.py
       - fgcore/gripper.py
+      - fgcore/lazy.py
       - fgcore/render/__init__.py
       - fgcore/render/camera.py
       - fgcore/render/config.py
@@ -214,6 +220,7 @@ stages:
       - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
+      - fgcore/lazy.py
       - fgcore/render/__init__.py
       - fgcore/render/camera.py
       - fgcore/render/config.py
@@ -253,6 +260,7 @@ stages:
       - fgcore/errors.py
       - fgcore/geometry/__init__.py
       - fgcore/geometry/sampling.py
+      - fgcore/lazy.py
       - fgcore/schemas.py
       - stages/fit_primitives.py
     params:
@@ -281,6 +289,7 @@ stages:
       - fgcore/errors.py
       - fgcore/geometry/__init__.py
       - fgcore/geometry/sampling.py
+      - fgcore/lazy.py
       - fgcore/schemas.py
       - stages/train_segmentation.py
     params:
@@ -322,6 +331,7 @@ stages:
       - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
+      - fgcore/lazy.py
       - fgcore/render/__init__.py
       - fgcore/render/camera.py
       - fgcore/render/config.py
@@ -358,6 +368,7 @@ stages:
       - fgcore/errors.py
       - fgcore/grasps.py
       - fgcore/gripper.py
+      - fgcore/lazy.py
       - fgcore/schemas.py
       - fgcore/transforms.py
       - fgcore/views

@@ -8,16 +8,17 @@ simulator), ``geometry`` (pose, completion, mesh extraction, confidence), ``prim
 ``gripper``, ``transforms``.
 """
 
+from fgcore.lazy import lazy as _lazy  # aliased: the name `lazy` would hide the submodule fgcore.lazy
+
 __version__ = "0.1.0"
 
 __all__ = ["GraspPredictor", "Grasps"]
+
+_api = _lazy("fgcore.predict.api")
 
 
 def __getattr__(name: str):
     """``from fgcore import GraspPredictor`` without loading torch on ``import fgcore``."""
     if name in ("GraspPredictor", "Grasps"):
-        # deferred: heavy dependency (fgcore.predict); `import fgcore` stays light
-        from fgcore.predict import api
-
-        return getattr(api, name)
+        return getattr(_api, name)
     raise AttributeError(f"module 'fgcore' has no attribute {name!r}")

@@ -19,6 +19,7 @@ from pathlib import Path, PurePosixPath
 
 import h5py
 import numpy as np
+import trimesh
 
 from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
@@ -116,9 +117,6 @@ def load_acronym_mesh(h5_path: str | Path, root: str | Path | None = None):
     ``root`` is the dataset root the ``object/file`` path is relative to (default: the folder
     above ``grasps/``).
     """
-    # deferred: heavy dependency (trimesh, ~1 s); reading and writing the h5 files needs none
-    import trimesh
-
     h5_path = Path(h5_path)
     g = read_acronym(h5_path)
     root = Path(root) if root is not None else h5_path.resolve().parent.parent

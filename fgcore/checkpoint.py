@@ -16,7 +16,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from fgcore.artifacts import atomic_path
 from fgcore.errors import ArtifactError
+from fgcore.lazy import lazy, loaded
+
+torch = lazy("torch")
 
 
 def save_checkpoint(path: str | Path, blob: dict[str, Any]) -> None:
@@ -25,12 +29,6 @@ def save_checkpoint(path: str | Path, blob: dict[str, Any]) -> None:
     Saved through a buffer, not the temporary file: torch names the archive's root folder after
     its file, so the bytes would differ run to run.
     """
-    # deferred: heavy optional dependency (torch); this module is otherwise stdlib-only
-    import torch
-
-    # deferred: heavy dependency (pyarrow, under fgcore.artifacts); this module is otherwise stdlib-only
-    from fgcore.artifacts import atomic_path
-
     buf = io.BytesIO()
     torch.save(blob, buf)
     with atomic_path(path) as tmp:
@@ -47,9 +45,7 @@ def load_checkpoint(path: str | Path, what: str, made_by: str, required: Sequenc
 
     required : keys the dict must have; accept : a test of the dict (e.g. its format tag).
     """
-    # deferred: heavy optional dependency (torch); this module is otherwise stdlib-only
-    import torch
-
+    loaded(torch)  # here, before the try below: a missing torch is an ImportError, not "not a readable file"
     path = Path(path)
     again = f"rebuild it with `{made_by}`"
     if not path.is_file():

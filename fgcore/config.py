@@ -33,6 +33,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
+import numpy as np
 import yaml
 
 from fgcore.categories import BUILTIN, Category
@@ -289,9 +290,6 @@ def stage_seed(base: BaseConfig, stage: str, *extra: object) -> int:
 
 def rng(base: BaseConfig, stage: str, *extra: object):
     """A seeded ``numpy.random.Generator`` for (stage, extra...): no global randomness."""
-    # deferred: numpy; fgcore.config (params loading) is otherwise numpy-free
-    import numpy as np
-
     return np.random.default_rng(stage_seed(base, stage, *extra))
 
 

@@ -6,6 +6,12 @@ from typing import Optional
 
 import typer
 
+from fgcore.lazy import lazy
+
+config = lazy("fgcore.config")
+experiments = lazy("fgcore.evaluation.experiments")
+evaluation_run = lazy("fgcore.evaluation.run")
+
 
 def main(
     out: str = typer.Option("artifacts/experiments.md", help="Markdown file to write (atomically)"),
@@ -14,11 +20,6 @@ def main(
     rev: Optional[str] = typer.Option(None, help="the commit the experiments were run from (default: HEAD)"),
 ) -> None:
     """Table I for every `dvc exp` experiment (FuncGrasp per experiment, the baselines of the baseline row), with 95% intervals."""
-    # deferred: CLI start-up (fgcore.cli imports this module; fgcore.evaluation.run loads pyarrow, trimesh, scipy)
-    from fgcore.config import load_stage
-    from fgcore.evaluation.experiments import write_experiments
-    from fgcore.evaluation.run import EvaluateConfig
-
-    base, _ = load_stage(params, "evaluate", EvaluateConfig)
-    text = write_experiments(out, tuple(base.categories), baseline, rev=rev)
+    base, _ = config.load_stage(params, "evaluate", evaluation_run.EvaluateConfig)
+    text = experiments.write_experiments(out, tuple(base.categories), baseline, rev=rev)
     typer.echo(text)

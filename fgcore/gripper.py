@@ -27,6 +27,9 @@ import numpy as np
 
 from fgcore.config import check, from_dict
 from fgcore.errors import ConfigError
+from fgcore.lazy import lazy
+
+torch = lazy("torch")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -291,9 +294,6 @@ def points_in_hand(T_frame_gripper: np.ndarray, width: np.ndarray, points: np.nd
     the gripper (a wall crossing a finger puts surface points inside it); ``tolerance`` lets a
     grasp touch the object that deep, as the simulator's penetration tolerance does.
     """
-    # deferred: heavy optional dependency (torch); the gripper model is otherwise numpy-only
-    import torch
-
     T = torch.as_tensor(np.asarray(T_frame_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)
     g = spec or active()
     half = torch.as_tensor(0.5 * np.clip(np.asarray(width, np.float64).reshape(-1), 0.0, g.max_width), dtype=torch.float32)

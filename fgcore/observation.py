@@ -19,21 +19,11 @@ import numpy as np
 
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.transforms import invert, make_transform
 
-
-def _image():
-    """``PIL.Image``, imported on first use."""
-    from PIL import Image  # deferred: heavy optional dependency
-
-    return Image
-
-
-def _o3d():
-    """``open3d``, imported on first use."""
-    import open3d as o3d  # deferred: heavy optional dependency
-
-    return o3d
+Image = lazy("PIL.Image")
+o3d = lazy("open3d")
 
 
 @dataclass(frozen=True)
@@ -107,7 +97,7 @@ def load_depth(path: str | Path, png_scale: float = 0.001) -> np.ndarray:
         depth = depth.astype(np.float32)
     elif suffix == ".png":
         try:
-            with _image().open(path) as im:
+            with Image.open(path) as im:
                 arr = np.array(im)
         except Exception:
             raise FuncGraspError(f"{path}: not a readable PNG") from None
@@ -175,7 +165,7 @@ def load_mask(path: str | Path, shape: tuple[int, int]) -> np.ndarray:
     """Read a mask PNG (non-zero = object) -> (H, W) bool; its size must equal ``shape``."""
     path = Path(path)
     try:
-        with _image().open(path) as im:
+        with Image.open(path) as im:
             arr = np.array(im)
     except FileNotFoundError:
         raise FuncGraspError(f"{path}: mask file not found") from None
@@ -301,7 +291,6 @@ def fit_table_plane(points: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tu
 
     Points x on the plane satisfy n . x + d = 0; n . x + d > 0 is the camera's side (above).
     """
-    o3d = _o3d()
     o3d.utility.random.seed(int(seed))
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
     pcd = pcd.voxel_down_sample(cfg.voxel)
@@ -318,7 +307,6 @@ def fit_table_plane(points: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tu
 
 def segment_object(depth: np.ndarray, K: np.ndarray, cfg: SegmentConfig, seed: int = 0) -> tuple[np.ndarray, np.ndarray, float]:
     """Find the object on the table -> ((H, W) bool mask, plane normal (3,), plane offset d)."""
-    o3d = _o3d()
     pts, pix = back_project(depth, K)
     n, d = fit_table_plane(pts, cfg, seed)
     height = pts @ n + d

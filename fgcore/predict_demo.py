@@ -18,20 +18,18 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.lazy import lazy
 from fgcore.render.raycast import Table, render_depth
 from fgcore.transforms import look_at, make_transform, rotation_about_z
+from fgcore.views import View, write_views
+
+Image = lazy("PIL.Image")
+procedural = lazy("fgcore.dataset.procedural")
 
 WIDTH, HEIGHT = 320, 240
 """Demo image size (px)."""
 K_DEMO = np.array([[260.0, 0.0, 160.0], [0.0, 260.0, 120.0], [0.0, 0.0, 1.0]])
 """Demo pinhole intrinsics (px)."""
-
-
-def _procedural():
-    """``fgcore.dataset.procedural``, imported on first use (it imports trimesh and scipy)."""
-    from fgcore.dataset import procedural  # deferred: heavy optional dependency (trimesh, scipy)
-
-    return procedural
 
 
 @dataclass
@@ -61,7 +59,7 @@ def render(mesh, T_world_obj: np.ndarray, T_world_cam: np.ndarray, K: np.ndarray
 
 def demo_scene(category: str = "mug", seed: int = 987654, yaw: float = 0.7) -> DemoScene:
     """The object (canonical, upright, yawed by ``yaw`` rad) on a 1.2 x 1.0 m table seen from above-front."""
-    mesh = _procedural().generate(category, np.random.default_rng(seed)).mesh
+    mesh = procedural.generate(category, np.random.default_rng(seed)).mesh
     T_world_obj = make_transform(rotation_about_z(yaw), [0.02, -0.01, -mesh.bounds[0, 2]])
     h = float(mesh.extents[2])
     d = 0.35 + 1.2 * float(np.linalg.norm(mesh.extents))
@@ -72,11 +70,6 @@ def demo_scene(category: str = "mug", seed: int = 987654, yaw: float = 0.7) -> D
 
 def write_demo(folder: str | Path, scene: DemoScene) -> dict[str, Path]:
     """Write the demo observation files (module docstring) into ``folder`` -> {name: path}."""
-    # deferred: heavy optional dependency (PIL; pyarrow and mcap under fgcore.views)
-    from PIL import Image
-
-    from fgcore.views import View, write_views
-
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
     h, w = scene.depth.shape
@@ -99,7 +92,7 @@ def main(argv: list[str] | None = None) -> None:
     """CLI: ``python -m fgcore.predict_demo <folder> [--category mug] [--seed N]``."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folder")
-    ap.add_argument("--category", default="mug", choices=tuple(_procedural().GENERATORS))
+    ap.add_argument("--category", default="mug", choices=tuple(procedural.GENERATORS))
     ap.add_argument("--seed", type=int, default=987654)
     a = ap.parse_args(argv)
     paths = write_demo(a.folder, demo_scene(a.category, a.seed))

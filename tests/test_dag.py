@@ -1,8 +1,9 @@
 """dvc.yaml agrees with the code: each stage's code deps are exactly what its driver imports.
 
 A stage reruns when a file it depends on changes, so its ``deps`` must cover every ``fgcore``
-module its ``stages/<name>.py`` imports (transitively, including imports inside functions), and
-list nothing it does not import. The test names the missing and the superfluous entries.
+module its ``stages/<name>.py`` imports (transitively, including imports inside functions and
+the deferred ``lazy("fgcore....")`` ones of ``fgcore.lazy``), and list nothing it does not import.
+The test names the missing and the superfluous entries.
 """
 
 from __future__ import annotations
@@ -25,10 +26,19 @@ def _module_file(name: str) -> Path | None:
     return None
 
 
-def _imports(path: Path) -> set[str]:
-    """Names of the ``fgcore`` modules ``path`` imports anywhere (top level or in functions)."""
-    out: set[str] = set()
+def lazy_imports(tree: ast.Module) -> set[str]:
+    """Module names of the ``lazy("...")`` calls in ``tree`` (``from fgcore.lazy import lazy [as x]``)."""
+    names = {a.asname or a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module == "fgcore.lazy"
+             for a in n.names if a.name == "lazy"}
+    return {c.args[0].value for c in ast.walk(tree) if isinstance(c, ast.Call) and isinstance(c.func, ast.Name)
+            and c.func.id in names and c.args and isinstance(c.args[0], ast.Constant) and isinstance(c.args[0].value, str)}
+
+
+def _imports(path: Path, deferred: bool = True) -> set[str]:
+    """Names of the ``fgcore`` modules ``path`` imports anywhere (top level or in functions) and,
+    with ``deferred``, those it names in ``lazy("...")``."""
     tree = ast.parse(path.read_text())
+    out: set[str] = {m for m in lazy_imports(tree) if m.split(".")[0] == "fgcore"} if deferred else set()
     package = ".".join(path.relative_to(ROOT).with_suffix("").parts[:-1])
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -50,14 +60,15 @@ def import_closure(entry: Path) -> set[Path]:
     """Every fgcore file reached from ``entry`` through imports, relative to the root."""
     seen: set[Path] = set()
     todo = [entry]
+    init = ROOT / "fgcore" / "__init__.py"
     while todo:
         path = todo.pop()
-        for mod in _imports(path):
+        # fgcore/__init__.py runs with every fgcore import; its deferred GraspPredictor loads on attribute access only
+        for mod in _imports(path, deferred=path != init):
             f = _module_file(mod)
             if f is not None and f not in seen:
                 seen.add(f)
-                if f != ROOT / "fgcore" / "__init__.py":  # its only import is the lazy GraspPredictor (on attribute access)
-                    todo.append(f)
+                todo.append(f)
     return {p.relative_to(ROOT) for p in seen}
 
 
@@ -107,7 +118,7 @@ def test_stage_params_are_the_sections_its_driver_reads(name):
 
 
 CONTRACTS = ["fgcore/errors.py", "fgcore/categories.py", "fgcore/config.py", "fgcore/artifacts.py", "fgcore/schemas.py",
-             "fgcore/checkpoint.py", "fgcore/transforms.py", "fgcore/gripper.py", "fgcore/profiles.py"]
+             "fgcore/checkpoint.py", "fgcore/transforms.py", "fgcore/gripper.py", "fgcore/profiles.py", "fgcore/lazy.py"]
 """The contracts layer (docs/DESIGN.md): what stages agree on; imports nothing above it."""
 
 

@@ -19,6 +19,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from fgcore import gripper
+from fgcore.lazy import lazy
+
+o3d = lazy("open3d")
 
 
 @dataclass(frozen=True)
@@ -41,9 +44,6 @@ class AntipodalCloudConfig:
 
 def estimate_normals(points: np.ndarray, viewpoint: np.ndarray, k: int = 16) -> np.ndarray:
     """(N, 3) points -> (N, 3) unit normals from local PCA, oriented towards ``viewpoint`` (3,)."""
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
     pcd.estimate_normals(o3d.geometry.KDTreeSearchParamKNN(knn=k))
     pcd.orient_normals_towards_camera_location(np.asarray(viewpoint, dtype=np.float64))

@@ -14,6 +14,11 @@ import numpy as np
 import trimesh
 from scipy import ndimage
 
+from fgcore.lazy import lazy
+
+measure = lazy("skimage.measure")
+o3d = lazy("open3d")
+
 REASONS = ("empty", "nan_vertices", "not_watertight", "not_a_volume")
 """Every rejection reason ``repair`` can give."""
 
@@ -45,11 +50,6 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int, max_faces: int = 20000)
     trimesh.Trimesh
         In the input's frame and units; may have several components (see ``repair``).
     """
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-    # deferred: optional dependency (scikit-image, for its marching cubes)
-    from skimage import measure
-
     pitch = float(np.max(mesh.extents)) / resolution
     o3d_mesh = o3d.geometry.TriangleMesh(
         o3d.utility.Vector3dVector(np.asarray(mesh.vertices, dtype=np.float64)),

@@ -16,9 +16,13 @@ import numpy as np
 import trimesh
 
 from fgcore.artifacts import atomic_path
+from fgcore.lazy import lazy
 from fgcore.transforms import look_at
 
 log = logging.getLogger(__name__)
+
+o3d = lazy("open3d")
+plt = lazy("matplotlib.pyplot")
 
 AZIMUTH = np.deg2rad(-35.0)
 """Camera azimuth from +x towards +y (rad): a mug handle (+x) shows on the right side."""
@@ -42,9 +46,6 @@ def shade(mesh: trimesh.Trimesh, size: int = 192, half_extent: float = 0.2) -> n
     -------
     (size, size, 3) float32 RGB in [0, 1]; background white.
     """
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(
         o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
@@ -88,12 +89,6 @@ def contact_sheet(
     ``half_extent`` (m) defaults, per row, to 0.62 times the largest object extent in that
     row, so the tiles of one row share a scale (see the 10 cm bar).
     """
-    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     ncols = max(len(items) for _, items in rows)
     fig, axes = plt.subplots(len(rows), ncols, figsize=(1.6 * ncols, 1.75 * len(rows)), squeeze=False)
     for r, (label, items) in enumerate(rows):

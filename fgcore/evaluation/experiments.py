@@ -16,8 +16,13 @@ import math
 from pathlib import Path
 from typing import Any, Iterable
 
+from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
+from fgcore.evaluation.report import markdown_table
 from fgcore.evaluation.stats import Rate, mean_of_category_rates
+from fgcore.lazy import lazy, loaded
+
+dvc_api = lazy("dvc.api")
 
 METHODS = ("funcgrasp", "fixed_transfer", "antipodal_cloud")
 
@@ -130,9 +135,6 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
     ``baseline_name``: the row the others are compared with (default: ``workspace`` if present,
     else the first row).
     """
-    # deferred: heavy dependency (pyarrow, under fgcore.evaluation.report); this module is otherwise stdlib-only
-    from fgcore.evaluation.report import markdown_table
-
     rows = [r for r in select_rows(rows) if unflatten(r, "funcgrasp")]
     if not rows:
         raise FuncGraspError("dvc exp show: no experiment has artifacts/evaluate/metrics.json (run `dvc repro` or `dvc exp run` first)")
@@ -164,20 +166,15 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
 def exp_rows(repo: str | None = None, rev: str | None = None) -> list[dict]:
     """``dvc.api.exp_show`` of the project: the workspace and the experiments run from ``rev``
     (a commit; default HEAD)."""
-    # deferred: heavy optional dependency (dvc, ~0.35 s)
-    import dvc.api
-
+    loaded(dvc_api)  # here, before the try: a missing dvc is an ImportError, not "dvc exp show failed"
     try:
-        return list(dvc.api.exp_show(repo=repo, revs=[rev] if rev else None))
+        return list(dvc_api.exp_show(repo=repo, revs=[rev] if rev else None))
     except Exception as exc:  # dvc raises its own error types; one line for the user
         raise FuncGraspError(f"dvc exp show failed: {exc}") from None
 
 
 def write_experiments(out: str | Path, categories: tuple[str, ...], baseline_name: str | None = None, repo: str | None = None, rev: str | None = None) -> str:
     """Collect the experiments with ``exp_rows`` and write their Markdown table to ``out`` atomically -> the text."""
-    # deferred: heavy dependency (pyarrow, under fgcore.artifacts); this module is otherwise stdlib-only
-    from fgcore.artifacts import atomic_path
-
     text = experiments_markdown(exp_rows(repo, rev), categories, baseline_name)
     with atomic_path(out) as tmp:
         Path(tmp).write_text(text)

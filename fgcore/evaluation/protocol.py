@@ -21,8 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from fgcore import gripper
+from fgcore.lazy import lazy
 from fgcore.transforms import invert
 from fgcore.schemas import EVAL_SCHEMA  # noqa: F401 (re-exported)
+
+fg_sim = lazy("fgcore.sim")
 
 
 def executed_poses(T_obj_gripper: np.ndarray, T_cam_obj_est: np.ndarray, T_world_cam: np.ndarray, T_world_obj: np.ndarray) -> np.ndarray:
@@ -66,9 +69,6 @@ def score(true_mesh, T_true: np.ndarray, widths: np.ndarray | None, index: np.nd
 
     ``table_mask`` (N,) marks grasps that fail with ``table_collision`` without simulation.
     """
-    # deferred: heavy dependency (fgcore.sim loads trimesh, scipy); the scoring helpers do not need it
-    from fgcore.sim import run_trials
-
     index = np.asarray(index, dtype=np.int64)
     success = np.zeros(len(index), dtype=bool)
     reason = ["table_collision"] * len(index)
@@ -76,7 +76,7 @@ def score(true_mesh, T_true: np.ndarray, widths: np.ndarray | None, index: np.nd
     todo = index[~hit]
     if len(todo):
         w = None if widths is None else np.asarray(widths)[todo]
-        results = run_trials(true_mesh, np.asarray(T_true)[todo], w, sim_config, runner, progress=False)
+        results = fg_sim.run_trials(true_mesh, np.asarray(T_true)[todo], w, sim_config, runner, progress=False)
         k = np.flatnonzero(~hit)
         for j, r in zip(k, results):
             success[j] = r.success

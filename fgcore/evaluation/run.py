@@ -24,11 +24,15 @@ from fgcore.dataset.objects import load_mesh, read_objects
 from fgcore.evaluation.protocol import EVAL_SCHEMA, executed_poses, score, scoring_sample, table_collisions
 from fgcore.evaluation.report import markdown_table, summarize
 from fgcore.grasps import poses_and_widths, read_grasps
+from fgcore.lazy import lazy
 from fgcore.schemas import TARGETS_SCHEMA
 from fgcore.sim import make_runner
 from fgcore.views import read_view_index
 
 log = logging.getLogger(__name__)
+
+plots = lazy("fgcore.viz.plots")
+plt = lazy("matplotlib.pyplot")
 
 MODES = ("executed", "canonical")
 
@@ -142,15 +146,6 @@ def _plot_rows(summary: dict) -> dict:
 
 
 def _bar_chart(summary: dict, categories: tuple[str, ...], path: Path) -> None:
-    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # deferred: heavy optional dependency (matplotlib, under fgcore.viz.plots)
-    from fgcore.viz.plots import save_figure
-
     keys = [(m, mode) for m, modes in summary.items() for mode in modes]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     x = np.arange(len(categories))
@@ -172,4 +167,4 @@ def _bar_chart(summary: dict, categories: tuple[str, ...], path: Path) -> None:
     axes[1].set_ylim(0, 1)
     axes[0].legend(fontsize=7, loc="lower left")
     fig.tight_layout()
-    save_figure(fig, path)
+    plots.save_figure(fig, path)

@@ -16,9 +16,11 @@ from typing import Iterator
 import numpy as np
 import trimesh
 
+from fgcore.dataset.objects import accepted, load_mesh, read_objects
 from fgcore.errors import FuncGraspError
 from fgcore.geometry import synth
 from fgcore.geometry.config import SynthViewsConfig
+from fgcore.views import read_views
 
 log = logging.getLogger(__name__)
 
@@ -42,8 +44,6 @@ def make_record(object_id: str, mesh: trimesh.Trimesh) -> ObjectRecord:
 
 def load_objects(objects_path: str | Path, category: str, split: str, root: str | Path = ".") -> list[ObjectRecord]:
     """Accepted objects of ``category`` and ``split`` from objects.parquet, meshes loaded."""
-    from fgcore.dataset.objects import accepted, load_mesh, read_objects
-
     rows = accepted(read_objects(objects_path), category, split)
     return [make_record(r["object_id"], load_mesh(r, root)) for r in rows]
 
@@ -52,7 +52,6 @@ def pipeline_views(views_path: str | Path | None, category: str, split: str | No
     """Views of ``category`` (and ``split`` if given) from a views MCAP; [] if ``views_path`` is None."""
     if views_path is None or not Path(views_path).exists():
         return []
-    from fgcore.views import read_views
 
     return [v for v in read_views(views_path) if v.category == category and (split is None or v.split == split)]
 

@@ -17,6 +17,8 @@ T_cam_obj_true (4,4) or NaN, scale_true or NaN).
 
 from __future__ import annotations
 
+import io
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -26,15 +28,14 @@ from fgcore.artifacts import atomic_path
 from fgcore.errors import ArtifactError
 from fgcore.geometry import mise as mise_mod
 from fgcore.geometry.completion import complete
+from fgcore.geometry.data import DEFAULT_K
 from fgcore.geometry.pose import BadViewError, check_cloud, estimate_pose
+from fgcore.geometry.synth import render_table_view
 from fgcore.geometry.tsdf import fuse, tsdf_volume
 
 
 def write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     """A deflate-compressed ``.npz`` with fixed zip timestamps (byte-identical for equal arrays), atomic."""
-    import io
-    import zipfile
-
     with atomic_path(path) as tmp:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             for name, arr in arrays.items():
@@ -139,9 +140,6 @@ class ShapeField:
         """Render ``n_views`` table-top views of a canonical ``mesh`` (e.g. the source object) with
         the render stage's default camera (``K`` None), build the TSDFs with the *true* pose and
         scale, fuse them and complete."""
-        from fgcore.geometry.data import DEFAULT_K
-        from fgcore.geometry.synth import render_table_view
-
         s = float(np.linalg.norm(mesh.extents))
         K = DEFAULT_K if K is None else K
         vols = []

@@ -35,11 +35,15 @@ from fgcore.geometry.field import ShapeField, write_npz
 from fgcore.geometry.pose import BadViewError, PoseErrors, is_symmetric, pose_errors
 from fgcore.geometry.train import load_completion_model, load_pose_model
 from fgcore.geometry.tsdf import tsdf_volume
+from fgcore.lazy import lazy
 from fgcore.viz.scene import SceneWriter
 from fgcore.artifacts import safe_name  # noqa: F401 (re-exported)
 from fgcore.schemas import GEOMETRY_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
+
+plots = lazy("fgcore.viz.plots")
+plt = lazy("matplotlib.pyplot")
 
 
 METRIC_KEYS = ("iou", "chamfer_l1", "accuracy", "completeness", "normal_consistency")
@@ -82,33 +86,24 @@ def _conf_colors(conf: np.ndarray) -> np.ndarray:
 
 def save_figure(path: Path, items: list[tuple]) -> None:
     """PNG with one row per (view, cloud_world, mesh_world, truth_world): partial | completion | truth."""
-    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # deferred: heavy optional dependency (matplotlib, under fgcore.viz.plots)
-    from fgcore.viz.plots import draw_mesh, draw_points, save_figure as save_fig, set_equal
-
     fig = plt.figure(figsize=(9, 3 * max(len(items), 1)))
     for i, (name, cloud, mesh, truth) in enumerate(items):
         pts = np.concatenate([cloud, truth.vertices])
         for j, title in enumerate(("partial input", "completion (est. pose)", "ground truth")):
             ax = fig.add_subplot(len(items), 3, 3 * i + j + 1, projection="3d")
             if j == 0:
-                draw_points(ax, cloud, size=1.5)
+                plots.draw_points(ax, cloud, size=1.5)
             elif j == 1:
-                draw_mesh(ax, mesh, color=(0.35, 0.65, 0.35, 1.0))
-                draw_points(ax, cloud, size=0.5, color=(0.2, 0.45, 1.0, 0.5))
+                plots.draw_mesh(ax, mesh, color=(0.35, 0.65, 0.35, 1.0))
+                plots.draw_points(ax, cloud, size=0.5, color=(0.2, 0.45, 1.0, 0.5))
             else:
-                draw_mesh(ax, truth)
-            set_equal(ax, pts)
+                plots.draw_mesh(ax, truth)
+            plots.set_equal(ax, pts)
             ax.view_init(elev=25, azim=-60)
             ax.set_title(f"{name}\n{title}" if j == 1 else title, fontsize=8)
             ax.tick_params(labelsize=5)
     fig.tight_layout()
-    save_fig(fig, path)
+    plots.save_figure(fig, path)
 
 
 def _new_row(view, category: str, true_mesh) -> tuple[dict, np.ndarray | None, float | None]:

@@ -22,6 +22,10 @@ from scipy.spatial import cKDTree
 
 from fgcore import transforms as tf
 from fgcore.geometry.sampling import sample_surface
+from fgcore.lazy import lazy
+
+o3d = lazy("open3d")
+torch = lazy("torch")
 
 
 def surface_metrics(pred: trimesh.Trimesh, true: trimesh.Trimesh, scale: float, n: int = 10000,
@@ -44,9 +48,6 @@ def surface_metrics(pred: trimesh.Trimesh, true: trimesh.Trimesh, scale: float, 
 
 def occupancy_of_mesh(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     """(N, 3) points -> (N,) bool inside ``mesh`` (open3d ray parity, robust to small holes)."""
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, np.float32)),
                         o3d.core.Tensor(np.asarray(mesh.faces, np.uint32)))
@@ -56,9 +57,6 @@ def occupancy_of_mesh(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
 def iou(field, true_mesh: trimesh.Trimesh, T_cam_obj_true: np.ndarray, scale_true: float,
         n: int = 50000, seed: int = 0) -> float:
     """Volumetric IoU of a ``ShapeField`` (placed by its ``T_cam_obj``) and the true mesh (see module doc)."""
-    # deferred: heavy optional dependency (torch); the mesh metrics are torch-free
-    import torch
-
     rng = np.random.default_rng(seed)
     pts_true = rng.uniform(-0.55, 0.55, (n, 3)) * scale_true
     inside_true = occupancy_of_mesh(true_mesh, pts_true)

@@ -15,6 +15,10 @@ import numpy as np
 import trimesh
 from scipy import ndimage
 
+from fgcore.lazy import lazy
+
+measure = lazy("skimage.measure")
+
 
 def _grid_points(res: int, half: float) -> np.ndarray:
     """(res+1, res+1, res+1, 3) corner coordinates of a res^3-cell grid over [-half, half]^3."""
@@ -74,9 +78,6 @@ def extract_mesh(values: np.ndarray, threshold: float = 0.5, half: float = 0.5,
     Faces are oriented with normals pointing out of the ``>= threshold`` region. An empty level set
     gives an empty mesh.
     """
-    # deferred: optional dependency (scikit-image), needed for the final marching cubes only
-    from skimage import measure
-
     if not (values.min() < threshold < values.max()):
         return trimesh.Trimesh(np.zeros((0, 3)), np.zeros((0, 3), int))
     spacing = (2 * half / (values.shape[0] - 1),) * 3

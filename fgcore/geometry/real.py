@@ -18,6 +18,10 @@ from fgcore.acronym import load_acronym_mesh
 from fgcore.categories import BUILTIN, by_acronym_prefix
 from fgcore.dataset.canonical import canonicalize_as
 from fgcore.geometry.data import DEFAULT_K, make_record, synthetic_views
+from fgcore.lazy import lazy
+
+geometry_infer = lazy("fgcore.geometry.infer")
+
 
 def acronym_objects(acronym_dir: str | Path, registry=None) -> dict[str, list]:
     """{category: [ObjectRecord]} of the canonicalised meshes of every grasps/*.h5 file whose
@@ -43,15 +47,12 @@ def real_views(objects: list, category: str, n_views: int, synth_cfg, seed: int)
 def real_check(acronym_dir, category: str, pose_model, completion_model, infer_cfg, synth_cfg, out_dir: Path,
                res: int, trunc: float, n_points: int, n_views: int = 4, seed: int = 0) -> dict | None:
     """Metrics (``run_infer_geometry``) for the real meshes of ``category``; None if there are none."""
-    # deferred: heavy optional dependency (torch, under fgcore.geometry.infer); the mesh helpers above need none
-    from fgcore.geometry.infer import run_infer_geometry
-
     objs = acronym_objects(acronym_dir).get(category, [])
     if not objs:
         return None
     views = real_views(objs, category, n_views, synth_cfg, seed)
-    m = run_infer_geometry(views, {o.object_id: o.mesh for o in objs}, pose_model, completion_model, infer_cfg,
-                           category, out_dir, res, trunc, n_points)
+    m = geometry_infer.run_infer_geometry(views, {o.object_id: o.mesh for o in objs}, pose_model, completion_model, infer_cfg,
+                                          category, out_dir, res, trunc, n_points)
     m["objects"] = [o.object_id for o in objs]
     m["extents_m"] = [np.round(o.mesh.extents, 4).tolist() for o in objs]
     return m

@@ -25,8 +25,11 @@ from fgcore.geometry import pose as gpose
 from fgcore.geometry.config import TrainCompletionConfig, TrainPoseConfig
 from fgcore.geometry.tsdf import tsdf_volume
 from fgcore import transforms as tf
+from fgcore.lazy import lazy
 
 log = logging.getLogger(__name__)
+
+dvclive = lazy("dvclive")
 
 
 def save_model(path: Path, model: torch.nn.Module, kind: str, category: str, arch: dict, cfg) -> None:
@@ -63,10 +66,7 @@ def load_completion_model(path) -> tuple[comp.CompletionNet, dict]:
 
 
 def _live(out_dir: Path):
-    # deferred: heavy optional dependency (dvclive imports dvc and its logging set-up)
-    from dvclive import Live
-
-    return Live(str(out_dir / "dvclive"), save_dvc_exp=False, dvcyaml=None)
+    return dvclive.Live(str(out_dir / "dvclive"), save_dvc_exp=False, dvcyaml=None)
 
 
 def _records(views, objects, min_points: int) -> tuple[list[dict], int]:

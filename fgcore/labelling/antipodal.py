@@ -18,8 +18,11 @@ import numpy as np
 from fgcore import gripper
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 
 log = logging.getLogger(__name__)
+
+fg_sim = lazy("fgcore.sim")
 
 
 @dataclass(frozen=True)
@@ -207,14 +210,11 @@ def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=N
     Returns (T_obj_gripper (n, 4, 4), widths (n,), results: list[TrialResult], stats dict with
     n_candidates and n_collision_rejected).
     """
-    # deferred: heavy dependency (fgcore.sim loads trimesh, scipy, pyarrow); this module otherwise needs numpy only
-    from fgcore.sim import GraspSimulator, SimConfig, object_spec, run_trials, start_free
-
-    sim_config = sim_config or SimConfig()
-    checker = GraspSimulator(object_spec(mesh, sim_config), sim_config)
+    sim_config = sim_config or fg_sim.SimConfig()
+    checker = fg_sim.GraspSimulator(fg_sim.object_spec(mesh, sim_config), sim_config)
 
     def is_free(T: np.ndarray, w: np.ndarray) -> np.ndarray:
-        return start_free(mesh, T, None if open_start else w, sim_config, simulator=checker)
+        return fg_sim.start_free(mesh, T, None if open_start else w, sim_config, simulator=checker)
 
     Ts, ws, rs = [], [], []
     have, tried, rejected = 0, 0, 0
@@ -226,7 +226,7 @@ def label_mesh(mesh, n: int, rng: np.random.Generator, sim_config=None, runner=N
         rejected += int((~free).sum())
         idx = np.flatnonzero(free)[:want]
         if len(idx):
-            res = run_trials(mesh, T[idx], None if open_start else w[idx], sim_config, runner, progress=progress)
+            res = fg_sim.run_trials(mesh, T[idx], None if open_start else w[idx], sim_config, runner, progress=progress)
             Ts.append(T[idx])
             ws.append(w[idx])
             rs.extend(res)

@@ -34,12 +34,15 @@ from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table, write_grasps
 from fgcore.labelling.antipodal import AntipodalConfig, label_mesh
 from fgcore.labelling.width import contact_widths
+from fgcore.lazy import lazy
 from fgcore.sim import make_runner, run_trials
 from fgcore.sim.config import SimConfig
 from fgcore.viz.scene import SceneWriter
 from fgcore.viz.wire import success_colors
 
 log = logging.getLogger(__name__)
+
+plots = lazy("fgcore.viz.plots")
 
 
 @dataclass(frozen=True)
@@ -133,8 +136,6 @@ def annotate_source(category: str, base: BaseConfig, cfg: AnnotateSourceConfig, 
 
 def write_source(labels: SourceLabels, category: str, out_dir: str | Path, cfg: AnnotateSourceConfig, sim: SimConfig) -> Path:
     """Write the stage's artifacts for one category into ``out_dir`` (replaced atomically)."""
-    from fgcore.viz.plots import save_mesh_grasps  # deferred: it imports matplotlib
-
     L = labels
     n = len(L.T_obj_gripper)
     volume = float(abs(L.mesh.volume)) if L.mesh.is_watertight else float(L.mesh.convex_hull.volume)
@@ -166,8 +167,8 @@ def write_source(labels: SourceLabels, category: str, out_dir: str | Path, cfg: 
         }
         write_json(metrics, tmp / "metrics.json")
         idx = _spread(n, cfg.plot_grasps)
-        save_mesh_grasps(tmp / "grasps.png", L.mesh, L.T_obj_gripper[idx], L.widths[idx], L.success[idx],
-                         title=f"{category} {L.object_id}: {int(L.success.sum())}/{n} succeed (green)")
+        plots.save_mesh_grasps(tmp / "grasps.png", L.mesh, L.T_obj_gripper[idx], L.widths[idx], L.success[idx],
+                               title=f"{category} {L.object_id}: {int(L.success.sum())}/{n} succeed (green)")
         idx = _spread(n, cfg.scene_grasps)
         with SceneWriter(tmp / "grasps.mcap", metadata={"category": category, "object_id": L.object_id}) as scene:
             scene.mesh("/scene/object", "object", L.mesh.vertices, L.mesh.faces, frame_id="object")

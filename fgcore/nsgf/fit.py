@@ -17,12 +17,15 @@ from tqdm import tqdm
 
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.nsgf import losses
 from fgcore.nsgf.model import NSGF, run_field
 from fgcore.nsgf.targets import NSGFTargets
 from fgcore.nsgf.width import refine_width
 
 log = logging.getLogger(__name__)
+
+sk_metrics = lazy("sklearn.metrics")
 
 
 @dataclass(frozen=True)
@@ -133,9 +136,6 @@ def evaluate_nsgf(model: NSGF, targets: NSGFTargets, occupancy_fn=None) -> dict[
     With ``occupancy_fn`` the geometry-aware width is measured too. Angles in degrees, widths
     in mm; the tangential error is after resolving the roll (a flipped t would be a wrong grasp).
     """
-    # deferred: heavy optional dependency (scikit-learn); only the evaluation needs it
-    from sklearn.metrics import roc_auc_score
-
     data = _tensors(targets)
     with torch.no_grad():
         out = run_field(model, data["p"], data["feat"], targets.scale, normals=data["n"])
@@ -145,7 +145,7 @@ def evaluate_nsgf(model: NSGF, targets: NSGFTargets, occupancy_fn=None) -> dict[
         "n_points": int(len(valid)),
         "n_valid": int(valid.sum()),
         "validity_accuracy": float(np.mean((logit > 0) == valid)),
-        "validity_auc": float(roc_auc_score(valid, logit)) if 0 < valid.sum() < len(valid) else None,
+        "validity_auc": float(sk_metrics.roc_auc_score(valid, logit)) if 0 < valid.sum() < len(valid) else None,
         "predicted_valid_fraction": float(np.mean(logit > 0)),
     }
     v = np.nonzero(valid)[0]

@@ -33,6 +33,7 @@ from fgcore.geometry.field import ShapeField
 from fgcore.geometry.sampling import sample_surface
 from fgcore.geometry.train import load_completion_model
 from fgcore.grasps import keep_ranked, poses_and_widths, read_grasps, write_grasps
+from fgcore.lazy import lazy
 from fgcore.nsgf.fields import mesh_shape_field
 from fgcore.nsgf.fit import FitConfig, evaluate_nsgf, fit_nsgf
 from fgcore.nsgf.infer import InferConfig, infer_grasps
@@ -43,6 +44,8 @@ from fgcore.viz.scene import SceneWriter
 from fgcore.viz.wire import success_colors
 
 log = logging.getLogger(__name__)
+
+plots = lazy("fgcore.viz.plots")
 
 
 @dataclass(frozen=True)
@@ -356,14 +359,12 @@ def _spread(n: int, k: int) -> np.ndarray:
 
 
 def _plot(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -> None:
-    from fgcore.viz.plots import save_mesh_grasps  # deferred: it imports matplotlib
-
     idx = _spread(len(T), cfg.plot_grasps)
     m = fit.metrics
     rate = m.get("sim_success_rate")
     title = (f"{category} NSGF: {len(T)} grasps, sim success {rate:.2f} (labels {m['labels_success_rate']:.2f})"
              if rate is not None else f"{category} NSGF: {len(T)} grasps")
-    save_mesh_grasps(path, fit.mesh, T[idx], w[idx], [s[i] for i in idx], title=title)
+    plots.save_mesh_grasps(path, fit.mesh, T[idx], w[idx], [s[i] for i in idx], title=title)
 
 
 def _scene(path, fit: SourceFit, T, w, s, cfg: FitSourceConfig, category: str) -> None:

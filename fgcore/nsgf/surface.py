@@ -6,11 +6,12 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from fgcore.lazy import lazy
+
+o3d = lazy("open3d")
+
 
 def _scene(mesh: trimesh.Trimesh):
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(
         o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
@@ -22,9 +23,6 @@ def _scene(mesh: trimesh.Trimesh):
 def exit_fn(mesh: trimesh.Trimesh):
     """A callable ((K, 3) origins, (K, 3) unit directions) -> (K,) distance to the first surface
     hit (inf when none): from a point just inside a closed mesh, where the ray leaves the solid."""
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     scene = _scene(mesh)
 
     def query(origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -38,9 +36,6 @@ def exit_fn(mesh: trimesh.Trimesh):
 
 def closest_fn(mesh: trimesh.Trimesh):
     """A callable (K, 3) points -> ((K, 3) closest surface points, (K, 3) outward face normals)."""
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     scene = _scene(mesh)
 
     def query(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,10 @@ from fgcore import gripper
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
 from fgcore.geometry.sampling import sample_surface
+from fgcore.lazy import lazy
 from fgcore.transforms import is_rigid
+
+torch = lazy("torch")
 
 
 @dataclass(frozen=True)
@@ -97,9 +100,6 @@ class NSGFTargets:
 
     def with_features(self, feature_fn) -> "NSGFTargets":
         """Attach ``feature_fn(points (M, 3) Tensor) -> (M, F)`` evaluated at the points."""
-        # deferred: heavy optional dependency (torch); building the targets is torch-free
-        import torch
-
         with torch.no_grad():
             f = feature_fn(torch.as_tensor(self.points, dtype=torch.float32))
         f = np.asarray(f.detach().cpu().numpy() if hasattr(f, "detach") else f, dtype=np.float32)

@@ -27,11 +27,15 @@ from fgcore import artifacts as fg_artifacts
 from fgcore import gripper
 from fgcore.config import rng as make_rng
 from fgcore.errors import FuncGraspError
+from fgcore.grasps import write_grasps
+from fgcore.lazy import lazy
 from fgcore.predict.bundle import Bundle, load_models
 from fgcore.predict.core import PredictResult, predict
 from fgcore.predict.frame import Observation, ObservedView, observe_arrays
 from fgcore.predict.ros2 import write_ros2_grasps
 from fgcore.predict.settings import Settings, settings_for
+
+h5py = lazy("h5py")
 
 
 @dataclass
@@ -67,8 +71,6 @@ class Grasps:
 
     def to_parquet(self, path: str | Path) -> Path:
         """``grasps/v1`` Parquet (the CLI's grasps.parquet), atomically."""
-        from fgcore.grasps import write_grasps  # deferred: heavy optional dependency (pyarrow)
-
         write_grasps(self.result.grasps, path)
         return Path(path)
 
@@ -78,8 +80,6 @@ class Grasps:
         ``grasps/width``, ``grasps/T_cam_gripper``, ``object/file``, ``object/scale`` 1 (metres),
         ``gripper/type`` and ``gripper/configuration`` (the active gripper, its half stroke).
         No FleX quality is claimed. Atomic."""
-        import h5py  # deferred: heavy optional dependency
-
         path = Path(path)
         with fg_artifacts.atomic_path(path.parent / mesh_file) as tmp:
             self.result.mesh.export(tmp, file_type=Path(mesh_file).suffix[1:] or "ply")

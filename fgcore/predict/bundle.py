@@ -10,7 +10,13 @@ from typing import Any
 
 from fgcore.config import rng as make_rng
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.predict.settings import Settings
+
+geometry_train = lazy("fgcore.geometry.train")
+segnet = lazy("fgcore.primitives.segnet")
+torch = lazy("torch")
+transfer_run = lazy("fgcore.transfer.run")
 
 
 @dataclass(frozen=True)
@@ -66,26 +72,19 @@ def _stamp(paths: dict[str, Path]) -> tuple:
 def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Models, bool]:
     """The category's networks and its prepared source (``prepare_source``), cached per process
     by file identity and settings -> (models, cache_hit)."""
-    # deferred: heavy optional dependency (torch; the fgcore modules below import it too)
-    import torch
-
-    from fgcore.geometry.train import load_completion_model, load_pose_model
-    from fgcore.primitives.segnet import load_segnet
-    from fgcore.transfer.run import TransferInputs, _load_source
-
     paths = bundle.require(category)
     key = (category, _stamp(paths), settings.transfer, settings.sim, settings.base.seed)
     if key in _CACHE:
         return _CACHE[key], True
     torch.set_num_threads(settings.base.threads)
     t0 = time.perf_counter()
-    pose, pose_blob = load_pose_model(paths["pose"])
-    comp, comp_blob = load_completion_model(paths["completion"])
-    seg = load_segnet(paths["segmentation"])
+    pose, pose_blob = geometry_train.load_pose_model(paths["pose"])
+    comp, comp_blob = geometry_train.load_completion_model(paths["completion"])
+    seg = segnet.load_segnet(paths["segmentation"])
     t1 = time.perf_counter()
-    inp = TransferInputs(geometry=Path(), views_index=Path(), views_mcap=Path(), source=paths["source_mesh"].parent,
-                         fit_source=paths["nsgf"].parent, segmentation=paths["segmentation"])
-    source = _load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"), settings.sim)
+    inp = transfer_run.TransferInputs(geometry=Path(), views_index=Path(), views_mcap=Path(), source=paths["source_mesh"].parent,
+                                      fit_source=paths["nsgf"].parent, segmentation=paths["segmentation"])
+    source = transfer_run._load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"), settings.sim)
     t2 = time.perf_counter()
     ccfg = comp_blob["config"]
     models = Models(pose, int(pose_blob["config"]["n_points"]), comp, int(ccfg["resolution"]), float(ccfg["trunc_voxels"]),

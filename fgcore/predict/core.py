@@ -9,11 +9,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 import trimesh
 
 from fgcore import artifacts as fg_artifacts
 from fgcore import grasps as fg_grasps
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy, loaded
 from fgcore.predict.bundle import Bundle, Models, load_models
 from fgcore.predict.frame import Observation, ObservedView, observe
 from fgcore.predict.settings import Settings
@@ -23,21 +25,14 @@ from fgcore.transforms import table_plane
 log = logging.getLogger(__name__)
 
 
-# torch and the fgcore modules that import it are imported on first use, each in one place (the
-# helpers below), so that ``import fgcore.predict`` loads no torch. trimesh and pyarrow are not
-# deferred: ``fgcore.sim`` (imported above for the runner) loads both.
-
-
-def _torch():
-    import torch  # deferred: heavy optional dependency
-
-    return torch
-
-
-def _pipeline():
-    from fgcore.transfer import pipeline  # deferred: heavy optional dependency (torch)
-
-    return pipeline
+# torch, open3d and the fgcore modules that import torch load on first use (fgcore.lazy), so that
+# ``import fgcore.predict`` loads no torch. trimesh and pyarrow are imported above: ``fgcore.sim``
+# (imported for the runner) loads both.
+torch = lazy("torch")
+o3d = lazy("open3d")
+geometry_field = lazy("fgcore.geometry.field")
+nsgf_infer = lazy("fgcore.nsgf.infer")
+pipeline = lazy("fgcore.transfer.pipeline")
 
 
 @dataclass
@@ -79,8 +74,6 @@ class PredictResult:
 def decimate(mesh, max_faces: int):
     """Quadric decimation (open3d) of a trimesh to at most ``max_faces`` faces; the input when
     decimation fails to give a usable mesh. Same frame, metres."""
-    import open3d as o3d  # deferred: heavy optional dependency
-
     m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, np.float64)),
                                   o3d.utility.Vector3iVector(np.asarray(mesh.faces, np.int32)))
     d = m.simplify_quadric_decimation(target_number_of_triangles=int(max_faces))
@@ -95,21 +88,16 @@ def decimate(mesh, max_faces: int):
 def below_table(T_world_gripper: np.ndarray, width: np.ndarray, clearance: float, infer_cfg) -> np.ndarray:
     """(N,) bool: the gripper box model (pre-grasp opening) of (N, 4, 4) world poses dips below
     the table plane z = ``clearance`` of the world frame."""
-    from fgcore.nsgf.infer import gripper_collisions  # deferred: heavy optional dependency (torch)
-
     if len(T_world_gripper) == 0:
         return np.zeros(0, bool)
     cfg = dataclasses.replace(infer_cfg, table_clearance=float(clearance))
-    torch = _torch()
     never = lambda q: torch.zeros(len(q))  # noqa: E731 - only the table is tested here
-    _, hit_tab = gripper_collisions(T_world_gripper, width, never, 0.0, cfg, bounds=np.zeros((2, 3)))
+    _, hit_tab = nsgf_infer.gripper_collisions(T_world_gripper, width, never, 0.0, cfg, bounds=np.zeros((2, 3)))
     return hit_tab
 
 
 def _rerank(table, keep: np.ndarray, T_cam: np.ndarray):
     """Keep rows ``keep`` of a ranked grasps table (order kept), renumber ids and ranks, fill T_cam_gripper."""
-    import pyarrow as pa  # deferred: heavy optional dependency
-
     idx = np.flatnonzero(keep)
     t = fg_grasps.keep_ranked(table, keep)
     col = fg_artifacts.poses_to_arrow(T_cam[idx]) if len(idx) else pa.nulls(0, t.schema.field("T_cam_gripper").type)
@@ -119,16 +107,15 @@ def _rerank(table, keep: np.ndarray, T_cam: np.ndarray):
 def _empty_transfer(reason: str):
     """A TargetResult with no grasps and the reason (transfer could not fine-tune on this frame)."""
     stats = {"transfer_error": reason, **{k: 0.0 for k in ("s_primitives", "s_transfer", "s_sim_filter", "s_finetune", "s_infer", "s_verify")}}
-    return _pipeline().TargetResult(fg_grasps.make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
+    return pipeline.TargetResult(fg_grasps.make_grasps_table(np.zeros((0, 4, 4)), np.zeros(0), origin="funcgrasp"), None, stats)
 
 
 def _shape(view, models: Models, settings: Settings, timings: dict[str, float]):
     """(ShapeField, completed mesh in the estimated metric canonical frame, faces before
     decimation) of ``view``; adds ``pose_and_completion`` and ``mesh`` seconds to ``timings``."""
-    from fgcore.geometry.field import ShapeField  # deferred: heavy optional dependency (torch)
-
+    loaded(geometry_field)  # imported before the clock starts, as before
     t = time.perf_counter()
-    sf = ShapeField.from_view(view, models.pose, models.completion, n_points=models.pose_n_points,
+    sf = geometry_field.ShapeField.from_view(view, models.pose, models.completion, n_points=models.pose_n_points,
                               min_points=settings.predict.min_points, res=models.resolution, trunc_voxels=models.trunc_voxels)
     timings["pose_and_completion"] = time.perf_counter() - t
     t = time.perf_counter()
@@ -152,7 +139,7 @@ def _table_check(grasps, sf, view, settings: Settings, tcfg):
     T_world = view.T_world_cam @ T_cam if len(T_obj) else np.zeros((0, 4, 4))
     keep = np.ones(len(T_obj), bool)
     if settings.predict.check_table:
-        keep &= ~below_table(T_world, w, settings.predict.table_clearance, _pipeline().infer_config(tcfg))
+        keep &= ~below_table(T_world, w, settings.predict.table_clearance, pipeline.infer_config(tcfg))
     return _rerank(grasps, keep, T_cam), T_world, keep
 
 
@@ -173,7 +160,8 @@ def predict(obs: Observation | ObservedView, category: str, bundle: Bundle, sett
     -------
     PredictResult with per-step timings (s) in ``timings``.
     """
-    torch, pipeline = _torch(), _pipeline()
+    for module in (torch, pipeline):
+        loaded(module)  # imported before the clock starts, as before
     settings.base.category(category)  # an unknown name is a one-line error naming the registry
     timings: dict[str, float] = {}
     t_all = time.perf_counter()

@@ -11,16 +11,10 @@ from typing import Any
 import numpy as np
 
 from fgcore import observation as ob
+from fgcore import views
 from fgcore.errors import FuncGraspError
 from fgcore.predict.settings import PredictConfig
 from fgcore.transforms import is_rigid
-
-
-def _views():
-    """``fgcore.views``, imported on first use (it imports pyarrow and mcap)."""
-    from fgcore import views  # deferred: heavy optional dependency (pyarrow, mcap)
-
-    return views
 
 
 @dataclass(frozen=True)
@@ -102,7 +96,7 @@ def load_T_world_cam(path: str | Path) -> np.ndarray:
 
 def _pick_view(obs: Observation):
     """The chosen View of the recording (by index or log time) with a one-line error otherwise."""
-    it = _views().read_views(obs.mcap, obs.topic_prefix, world_frame=obs.frame, depth_topic=obs.depth_topic,
+    it = views.read_views(obs.mcap, obs.topic_prefix, world_frame=obs.frame, depth_topic=obs.depth_topic,
                              mask_topic=obs.mask_topic, calibration_topic=obs.calibration_topic)
     n = 0
     for k, v in enumerate(it):
@@ -224,6 +218,6 @@ def observe_arrays(depth: np.ndarray, K: np.ndarray, cfg: PredictConfig, *, mask
             plane = ob.fit_table_plane(pts, cfg.segment, seed)
         obj_pts, _ = ob.back_project(depth, K, np.asarray(mask, bool))
         T_world_cam, world_source = ob.table_frame(plane[0], plane[1], obj_pts), "table_plane"
-    view = _views().View(view_id=view_id, depth=depth, K=K, T_world_cam=T_world_cam, mask=mask, object_id=object_id,
+    view = views.View(view_id=view_id, depth=depth, K=K, T_world_cam=T_world_cam, mask=mask, object_id=object_id,
                          log_time_ns=int(log_time_ns), frame_id=frame_id or "camera")
     return ObservedView(view, mask_source, world_source, plane)

@@ -9,12 +9,19 @@ from pathlib import Path
 import numpy as np
 
 from fgcore import transforms as tf
+from fgcore.artifacts import atomic_dir, write_json
 from fgcore.errors import FuncGraspError
+from fgcore.grasps import write_grasps
+from fgcore.lazy import lazy
 from fgcore.predict.api import Grasps
 from fgcore.predict.core import PredictResult
 from fgcore.predict.settings import PredictConfig
 from fgcore.transforms import matrix_to_quat
 from fgcore.viz.wire import gripper_segments
+
+plots = lazy("fgcore.viz.plots")
+plt = lazy("matplotlib.pyplot")
+viz_scene = lazy("fgcore.viz.scene")
 
 
 def _spread(n: int, k: int) -> np.ndarray:
@@ -71,14 +78,6 @@ def format_summary(s: dict) -> str:
 def save_best_png(path: str | Path, result: PredictResult, n_best: int = 10) -> Path:
     """PNG: the completed mesh with the best ``n_best`` grasps (green, the best thicker) over the
     whole input cloud (object blue, rest grey), world frame (table z = 0, z up), two views."""
-    # deferred: heavy optional dependency (matplotlib, also under fgcore.viz.plots; the backend is set before pyplot loads)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from fgcore.viz.plots import draw_grippers, draw_mesh, draw_points, save_figure, set_equal
-
     view = result.observed.view
     Twc = view.T_world_cam
     obj = tf.apply(Twc, view.partial_cloud().astype(np.float64))
@@ -101,34 +100,32 @@ def save_best_png(path: str | Path, result: PredictResult, n_best: int = 10) -> 
     allp = np.concatenate(pts)
     for i, (elev, azim) in enumerate(((30, -60), (65, 30))):
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
-        draw_points(ax, rest, color=(0.6, 0.6, 0.6, 0.35), size=0.5, max_points=8000)
-        draw_mesh(ax, mesh, color=(0.4, 0.75, 0.45, 0.55))
-        draw_points(ax, obj, color=(0.2, 0.45, 1.0, 0.8), size=0.8, max_points=8000)
+        plots.draw_points(ax, rest, color=(0.6, 0.6, 0.6, 0.35), size=0.5, max_points=8000)
+        plots.draw_mesh(ax, mesh, color=(0.4, 0.75, 0.45, 0.55))
+        plots.draw_points(ax, obj, color=(0.2, 0.45, 1.0, 0.8), size=0.8, max_points=8000)
         if len(Tw) > 1:
-            draw_grippers(ax, Tw[1:], w[1 : len(Tw)], colors=[(0.1, 0.6, 0.1, 1.0)] * (len(Tw) - 1), linewidth=0.8)
+            plots.draw_grippers(ax, Tw[1:], w[1 : len(Tw)], colors=[(0.1, 0.6, 0.1, 1.0)] * (len(Tw) - 1), linewidth=0.8)
         if len(Tw):
-            draw_grippers(ax, Tw[:1], w[:1], colors=[(0.85, 0.1, 0.1, 1.0)], linewidth=2.0)
-        set_equal(ax, allp)
+            plots.draw_grippers(ax, Tw[:1], w[:1], colors=[(0.85, 0.1, 0.1, 1.0)], linewidth=2.0)
+        plots.set_equal(ax, allp)
         ax.view_init(elev=elev, azim=azim)
         ax.set_axis_off()
     fig.suptitle(f"{result.category}: {result.n_grasps} grasps; best {min(n_best, result.n_grasps)} "
                  "(red = best) on the completed shape (green) over the input cloud (blue)", fontsize=9)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return plots.save_figure(fig, path)
 
 
 def write_scene(path: str | Path, result: PredictResult, cfg: PredictConfig) -> Path:
     """scene.mcap: /tf world->camera->object, /input (object cloud, camera), /scene_cloud (all depth
     points), /scene (completed mesh), /primitives (centres as spheres), /grasps (spread over the
     ranking) and /best (the 10 best, one entity each, with rank/width/confidence), log time 0."""
-    from fgcore.viz.scene import SceneWriter  # deferred: heavy optional dependency (pyarrow, mcap)
-
     view = result.observed.view
     T_obj, _, w = result.poses()
     conf = result.grasps.column("confidence").to_numpy() if result.n_grasps else np.zeros(0)
     meta = {"category": result.category, "view_id": view.view_id, "n_grasps": str(result.n_grasps),
             "frames": "world -> camera (OpenCV) -> object (estimated canonical)"}
-    sw = SceneWriter(path, metadata=meta)
+    sw = viz_scene.SceneWriter(path, metadata=meta)
     sw.transform("world", "camera", view.T_world_cam)
     sw.transform("camera", "object", result.T_cam_obj)
     sw.point_cloud("/input", view.partial_cloud(), frame_id="camera", colors=(0.2, 0.45, 1.0, 1.0))
@@ -179,10 +176,6 @@ def write_outputs(result: PredictResult, out_dir: str | Path, cfg: PredictConfig
     inputs), timings.json and the ``formats`` exports (``EXPORTS``: ``acronym`` -> grasps.h5 and
     mesh.ply, ``contact_graspnet`` -> grasps_cgn.npz, ``ros2`` -> grasps_ros2.mcap) into ``out_dir`` (replaced atomically as a
     whole) -> the summary dict."""
-    # deferred: heavy optional dependency (pyarrow)
-    from fgcore.artifacts import atomic_dir, write_json
-    from fgcore.grasps import write_grasps
-
     out_dir = check_out_dir(out_dir)
     s = summary(result)
     with atomic_dir(out_dir) as tmp:

@@ -21,8 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
+from fgcore.artifacts import atomic_path
+from fgcore.lazy import lazy
 from fgcore.transforms import matrix_to_quat
 from fgcore.viz.wire import gripper_segments
+
+ros2_writer = lazy("mcap_ros2.writer")
 
 _TIME = "int32 sec\nuint32 nanosec\n"
 _HEADER = "builtin_interfaces/Time stamp\nstring frame_id\n"
@@ -99,16 +103,11 @@ def write_ros2_grasps(path: str | Path, T_frame_gripper: np.ndarray, width: np.n
     """Write the grasps (N, 4, 4) in ``frame_id``, openings (N,) m and confidences (N,), rank
     order, as ROS 2 messages (``TOPICS``) at log time ``stamp_ns``, atomically. Bytes depend only
     on the inputs."""
-    # deferred: heavy optional dependency (mcap_ros2; pyarrow under fgcore.artifacts)
-    from mcap_ros2.writer import Writer
-
-    from fgcore.artifacts import atomic_path
-
     path = Path(path)
     T = np.asarray(T_frame_gripper, dtype=np.float64).reshape(-1, 4, 4)
     w = np.asarray(width, dtype=np.float64).reshape(-1)
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        writer = Writer(fh)
+        writer = ros2_writer.Writer(fh)
         schemas = {k: writer.register_msgdef(name, text) for k, name, text in (
             ("poses", "geometry_msgs/msg/PoseArray", POSE_ARRAY), ("markers", "visualization_msgs/msg/MarkerArray", MARKER_ARRAY),
             ("scores", "std_msgs/msg/Float64MultiArray", FLOAT64_MULTI_ARRAY))}

@@ -11,8 +11,11 @@ from fgcore import gripper
 from fgcore.config import check, from_dict, load_base, load_params
 from fgcore.errors import FuncGraspError
 from fgcore.geometry.config import InferGeometryConfig
+from fgcore.lazy import lazy
 from fgcore.observation import SegmentConfig
 from fgcore.sim.config import SimConfig
+
+transfer_pipeline = lazy("fgcore.transfer.pipeline")
 
 
 @dataclass(frozen=True)
@@ -79,14 +82,12 @@ def load_settings(params: str | Path | None) -> Settings:
     """Typed settings from a params.yaml (sections ``base``, ``predict``, ``transfer``, ``sim``,
     ``infer_geometry``, and ``gripper``, made the active one; every missing section takes its
     defaults). ``None``: all defaults."""
-    from fgcore.transfer.pipeline import TransferConfig  # deferred: heavy optional dependency (torch)
-
     data = load_params(params) if params is not None else {}
     gripper.activate(data.get("gripper"))  # the hand of the predicted grasps (and the filter's)
     return Settings(
         base=load_base(data),
         predict=from_dict(PredictConfig, data.get("predict"), "predict"),
-        transfer=from_dict(TransferConfig, data.get("transfer"), "transfer"),
+        transfer=from_dict(transfer_pipeline.TransferConfig, data.get("transfer"), "transfer"),
         sim=from_dict(SimConfig, data.get("sim"), "sim"),
         geometry=from_dict(InferGeometryConfig, data.get("infer_geometry"), "infer_geometry"),
     )

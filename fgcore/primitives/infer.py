@@ -22,6 +22,11 @@ import warnings
 import numpy as np
 
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
+
+segnet = lazy("fgcore.primitives.segnet")
+sk_cluster = lazy("sklearn.cluster")
+threadpoolctl = lazy("threadpoolctl")
 
 MIN_POINTS = 16
 """Fewest surface points ``primitive_centres`` accepts."""
@@ -44,12 +49,9 @@ def _largest(centres: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def _sklearn_label(points: np.ndarray, bandwidth: float) -> tuple[np.ndarray, int]:
-    # deferred: heavy optional dependency (scikit-learn); only the sklearn engine needs it
-    from sklearn.cluster import MeanShift
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # "binning failed, using points as seeds"
-        ms = MeanShift(bandwidth=bandwidth, bin_seeding=True, min_bin_freq=1, cluster_all=True).fit(points)
+        ms = sk_cluster.MeanShift(bandwidth=bandwidth, bin_seeding=True, min_bin_freq=1, cluster_all=True).fit(points)
     return _largest(ms.cluster_centers_, np.bincount(ms.labels_, minlength=len(ms.cluster_centers_)))
 
 
@@ -143,12 +145,10 @@ def label_mean_shift(
         return _numpy_all(pts, lab, n_labels, bandwidth)
     if engine != "sklearn":
         raise FuncGraspError(f"engine: unknown Mean Shift engine {engine!r} (numpy | sklearn)")
-    # deferred: optional dependency (threadpoolctl, with scikit-learn); only the sklearn engine needs it
-    from threadpoolctl import threadpool_limits
 
     centres = np.full((n_labels, 3), np.nan)
     sizes = np.zeros(n_labels, dtype=np.int64)
-    with threadpool_limits(1):  # sklearn's OpenMP neighbour queries on a few points: threads only add overhead
+    with threadpoolctl.threadpool_limits(1):  # sklearn's OpenMP neighbour queries on a few points: threads only add overhead
         for j in np.unique(lab):
             centres[j], sizes[j] = _sklearn_label(pts[lab == j], bandwidth)
     return centres, sizes
@@ -183,9 +183,6 @@ def primitive_centres(
     centres : (N_S, 3) float64 in the frame of ``points``, NaN rows for labels without points.
     labels : (N,) int64 primitive label of every point.
     """
-    # deferred: heavy optional dependency (torch, under fgcore.primitives.segnet); this module is otherwise numpy-only
-    from fgcore.primitives.segnet import predict_labels
-
     pts = np.asarray(points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise FuncGraspError(f"points: expected (N, 3), got {pts.shape}")
@@ -194,7 +191,7 @@ def primitive_centres(
     if not np.isfinite(pts).all():
         raise FuncGraspError("points: contains non-finite values")
     spec = model.spec
-    labels = predict_labels(model, pts, seed=seed)
+    labels = segnet.predict_labels(model, pts, seed=seed)
     cap = max_points or spec.n_points
     keep = np.arange(len(pts)) if len(pts) <= cap else np.sort(np.random.default_rng(seed).choice(len(pts), cap, replace=False))
     centres, _ = centres_from_labels(pts[keep], labels[keep], spec.n_labels, bandwidth or spec.bandwidth)

@@ -35,6 +35,7 @@ from fgcore.config import BaseConfig, rng, stage_seed
 from fgcore.dataset.objects import keypoints as object_keypoints, load_mesh as load_object_mesh, read_objects
 from fgcore.errors import FuncGraspError
 from fgcore.geometry.sampling import sample_surface
+from fgcore.lazy import lazy
 from fgcore.primitives import model as M
 from fgcore.primitives.config import FitPrimitivesConfig, TrainSegmentationConfig
 from fgcore.primitives.infer import centres_from_labels, primitive_centres
@@ -46,6 +47,8 @@ from fgcore.primitives.segnet import LabelledCloud, SegNetSpec, accuracy, save_s
 from fgcore.schemas import SHAPES_SCHEMA, PRIMITIVES_SCHEMA, LABELS_SCHEMA  # noqa: F401 (re-exported)
 
 log = logging.getLogger(__name__)
+
+dvclive = lazy("dvclive")
 
 
 def _set_threads(base: BaseConfig) -> None:
@@ -358,8 +361,6 @@ def train_category(
     centres), ``missing_share`` / ``spurious_share``, and ``correspondence`` (see
     ``fgcore.primitives.metrics``) with the predicted centres.
     """
-    from dvclive import Live  # deferred: it imports dvc (and its logging set-up), which fit_primitives never needs
-
     _set_threads(base)
     t0 = time.perf_counter()
     data = read_labelled_clouds(fit_dir)
@@ -370,7 +371,7 @@ def train_category(
     spec = SegNetSpec(n_labels=n_labels, width=cfg.width, k=cfg.k, n_points=cfg.n_points, bandwidth=cfg.bandwidth)
     seed = stage_seed(base, "train_segmentation", category)
     with atomic_dir(out_dir, SIDECARS) as tmp:
-        live = Live(str(tmp / "dvclive"), save_dvc_exp=False, dvcyaml=None, report=None)
+        live = dvclive.Live(str(tmp / "dvclive"), save_dvc_exp=False, dvcyaml=None, report=None)
 
         def callback(step: int, loss: float, model) -> None:
             if (step + 1) % cfg.log_every == 0 or step + 1 == cfg.iterations:  # the last step too: always a curve

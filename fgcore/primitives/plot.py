@@ -7,12 +7,15 @@ from typing import Sequence
 
 import numpy as np
 
+from fgcore.artifacts import atomic_path
+from fgcore.lazy import lazy
+
+mcolors = lazy("matplotlib.colors")
+plt = lazy("matplotlib.pyplot")
+
 
 def label_colours(n_labels: int) -> np.ndarray:
     """(n_labels, 3) RGB in [0, 1]: a fixed, shuffled hue wheel so neighbouring labels differ."""
-    # deferred: heavy optional dependency (matplotlib); this module otherwise imports numpy only
-    import matplotlib.colors as mcolors
-
     order = np.random.default_rng(12345).permutation(n_labels)
     hue = (order / n_labels) % 1.0
     sat = 0.55 + 0.45 * ((order * 7) % 3) / 2
@@ -63,15 +66,6 @@ def plot_primitives(
     panels : (title, points (N, 3) canonical metric, labels (N,)) per instance.
     path : output PNG (written atomically).
     """
-    # deferred: heavy optional dependency (matplotlib; the Agg backend is set before pyplot loads)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    # deferred: heavy dependency (pyarrow, under fgcore.artifacts); this module otherwise imports numpy only
-    from fgcore.artifacts import atomic_path
-
     colours = label_colours(n_labels)
     n = len(panels)
     cols = min(n, 4)

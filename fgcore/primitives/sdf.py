@@ -16,6 +16,9 @@ import trimesh
 
 from fgcore.errors import FuncGraspError
 from fgcore.geometry.sampling import sample_surface
+from fgcore.lazy import lazy
+
+o3d = lazy("open3d")
 
 
 class ShapeSkipped(FuncGraspError):
@@ -61,9 +64,6 @@ def normalised(mesh: trimesh.Trimesh, scale: float) -> trimesh.Trimesh:
 
 def signed_distance(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     """(M, 3) query points -> (M,) float32 signed distance to ``mesh`` (negative inside)."""
-    # deferred: heavy optional dependency (open3d, ~3 s to import)
-    import open3d as o3d
-
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(
         o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),

@@ -14,7 +14,10 @@ import dataclasses
 import numpy as np
 
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.transforms import invert
+
+o3d = lazy("open3d")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,8 +56,6 @@ class ObjectRaycaster:
     """
 
     def __init__(self, mesh, nthreads: int = 0) -> None:
-        import open3d as o3d
-
         v = np.asarray(mesh.vertices, dtype=np.float32)
         f = np.asarray(mesh.faces, dtype=np.uint32)
         if len(f) == 0 or not np.isfinite(v).all():

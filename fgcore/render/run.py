@@ -27,11 +27,14 @@ from fgcore.artifacts import atomic_dir, require, write_json, write_table
 from fgcore.config import BaseConfig, rng
 from fgcore.dataset.objects import accepted, load_mesh, read_objects
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.render.config import RenderConfig
 from fgcore.render.render import render_object_views
 from fgcore.views import VIEW_PERIOD_NS, VIEWS_SCHEMA, View, index_row, views_table, write_views
 
 log = logging.getLogger(__name__)
+
+plots = lazy("fgcore.viz.plots")
 
 OBJECTS_PATH = "artifacts/augment/objects.parquet"
 """Where the augment stage writes the objects table (relative to the repository root)."""
@@ -137,9 +140,6 @@ def summary(index: list[dict[str, Any]], accuracy: list[dict[str, float]] | None
 def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artifacts/render", objects_path: str | Path = OBJECTS_PATH,
                root: str | Path = ".") -> dict[str, Any]:
     """Render every selected object and write the stage outputs atomically; returns the summary."""
-    # deferred: heavy optional dependency (matplotlib, under fgcore.viz.plots)
-    from fgcore.viz.plots import save_contact_sheet
-
     table = read_objects(require(objects_path, "augment"))
     rows = select_objects(table, base, cfg)
     if not rows:
@@ -162,7 +162,7 @@ def run_render(base: BaseConfig, cfg: RenderConfig, out_dir: str | Path = "artif
     with atomic_dir(out_dir) as tmp:
         write_views(tmp / "views.mcap", stream(), depth_encoding=cfg.depth_encoding, depth_margin_px=cfg.depth_margin_px)
         write_table(views_table(index), VIEWS_SCHEMA, tmp / "views.parquet")
-        save_contact_sheet(
+        plots.save_contact_sheet(
             tmp / "contact_sheet.png",
             [v.depth for v in sheet],
             [v.mask for v in sheet],

@@ -19,9 +19,13 @@ from scipy.spatial import ConvexHull, QhullError
 
 from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.sim.hand import cache_dir
 
 log = logging.getLogger(__name__)
+
+coacd = lazy("coacd")
+o3d = lazy("open3d")
 
 
 def mesh_hash(vertices: np.ndarray, faces: np.ndarray, *settings: object) -> str:
@@ -53,7 +57,6 @@ def decimated(mesh, max_faces: int):
     probe of 17 Dec 2026)."""
     if max_faces <= 0 or len(mesh.faces) <= max_faces:
         return mesh
-    import open3d as o3d  # deferred: needed on a cache miss only
 
     o3d_mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, dtype=np.float64)),
                                          o3d.utility.Vector3iVector(np.asarray(mesh.faces, dtype=np.int32)))
@@ -87,7 +90,6 @@ def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int =
         raise FuncGraspError("object mesh: degenerate (flat or collinear), cannot build a convex hull") from None
     if mesh.is_watertight and hull.volume > 0 and abs(mesh.volume) >= 0.995 * hull.volume:
         return [(np.asarray(hull.vertices), np.asarray(hull.faces))]
-    import coacd  # deferred: needed on a cache miss only
 
     coacd.set_log_level("error")
     parts = coacd.run_coacd(

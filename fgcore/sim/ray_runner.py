@@ -28,9 +28,12 @@ import ray
 from tqdm import tqdm
 
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.sim.decompose import materialise
 from fgcore.sim.runner import SerialRunner, TrialBatch, run_batch
 from fgcore.sim.world import ObjectSpec, TrialResult
+
+torch = lazy("torch")
 
 
 def connect() -> None:
@@ -162,9 +165,6 @@ class RayRunner:
 def _call(fn, shared, item, threads: int | None):
     """Task body of ``map_ordered``: ``fn(shared, item, SerialRunner())`` with torch at ``threads``."""
     if threads:
-        # deferred: heavy optional dependency (torch); only tasks given a thread count need it
-        import torch
-
         torch.set_num_threads(threads)
     return fn(shared, item, SerialRunner())
 

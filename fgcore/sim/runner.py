@@ -25,12 +25,15 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.sim.config import SimConfig
 from fgcore.sim.decompose import decomposition, load_parts, simplified
 from fgcore.sim.world import GraspSimulator, ObjectSpec, TrialResult
 from fgcore.transforms import is_rigid
 
 log = logging.getLogger(__name__)
+
+ray_runner = lazy("fgcore.sim.ray_runner")
 
 
 @dataclass(frozen=True)
@@ -118,10 +121,8 @@ def make_runner(processes: int = 2) -> TrialRunner:
     """
     if runner_kind() == "local":
         return LocalRunner(processes)
-    # deferred: heavy optional dependency (ray, under fgcore.sim.ray_runner); only the Ray branch needs it
-    from fgcore.sim.ray_runner import shared_ray_runner
 
-    return shared_ray_runner()
+    return ray_runner.shared_ray_runner()
 
 
 def runner_kind() -> str:

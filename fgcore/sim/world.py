@@ -34,10 +34,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from fgcore.lazy import lazy
 from fgcore.transforms import matrix_to_quat
 
 from fgcore.sim.config import SimConfig
 from fgcore.sim.hand import LEFT_FINGER, RIGHT_FINGER, hand_urdf, max_half_opening
+
+bullet_client = lazy("pybullet_utils.bullet_client")
+pybullet = lazy("pybullet")
 
 REASONS = (
     "success",
@@ -101,9 +105,6 @@ class GraspSimulator:
     """A headless pybullet world with one object and the hand; ``trial`` runs one grasp."""
 
     def __init__(self, obj: ObjectSpec, config: SimConfig, gravity_dir=(0.0, 0.0, -1.0)) -> None:
-        import pybullet  # deferred: importing it prints a banner, and only a world needs it
-        from pybullet_utils import bullet_client  # deferred: with pybullet (its package)
-
         self.cfg = config
         self.gravity_dir = np.asarray(gravity_dir, dtype=np.float64) / np.linalg.norm(gravity_dir)
         p = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)

@@ -13,7 +13,10 @@ from __future__ import annotations
 
 from typing import Callable, Iterable, Iterator
 
+from fgcore.lazy import lazy
 from fgcore.sim.runner import TrialRunner, runner_kind
+
+ray_runner = lazy("fgcore.sim.ray_runner")
 
 
 def map_targets(fn: Callable, shared, items: Iterable, runner: TrialRunner, threads: int | None = None) -> Iterator:
@@ -23,10 +26,7 @@ def map_targets(fn: Callable, shared, items: Iterable, runner: TrialRunner, thre
     the object store once on Ray). runner : the trial runner of local calls.
     """
     if runner_kind() == "ray":
-        # deferred: heavy optional dependency (ray, under fgcore.sim.ray_runner); only the Ray branch needs it
-        from fgcore.sim.ray_runner import map_ordered
-
-        yield from map_ordered(fn, shared, items, threads)
+        yield from ray_runner.map_ordered(fn, shared, items, threads)
         return
     for item in items:
         yield fn(shared, item, runner)

@@ -34,6 +34,7 @@ from fgcore.dataset.objects import load_mesh
 from fgcore.errors import FuncGraspError
 from fgcore.geometry.field import ShapeField
 from fgcore.grasps import make_grasps_table, poses_and_widths, read_grasps, write_grasps
+from fgcore.lazy import lazy
 from fgcore.nsgf.model import NSGF, load_nsgf, save_nsgf
 from fgcore.primitives.segnet import load_segnet
 from fgcore.schemas import GEOMETRY_SCHEMA, TARGETS_SCHEMA  # noqa: F401 (re-exported)
@@ -45,6 +46,8 @@ from fgcore.views import read_views
 from fgcore.viz.scene import SceneWriter
 
 log = logging.getLogger(__name__)
+
+plots = lazy("fgcore.viz.plots")
 
 METHODS = ("funcgrasp", "fixed_transfer", "antipodal_cloud")
 """Grasp sets written per target: ours and the two baselines."""
@@ -277,11 +280,9 @@ def _save_target_nsgf(nsgf_dir: Path, name: str, model_state: dict, source, meta
 def _draw_target(tmp: Path, scene, k: int, name: str, vid: str, mesh, T: np.ndarray, w: np.ndarray) -> None:
     """figures/<name>.png (the top 200 grasps) and target k in scene.mcap at k s: the completed
     mesh and at most ~300 of the grasps T (N, 4, 4), w (N,) (est. canonical object frame)."""
-    from fgcore.viz.plots import save_mesh_grasps  # deferred: it imports matplotlib
-
     (tmp / "figures").mkdir(exist_ok=True)
     top = slice(0, 200)
-    save_mesh_grasps(tmp / "figures" / f"{name}.png", mesh, T[top], w[top], title=f"{vid}: {len(T)} grasps (top 200 by confidence)")
+    plots.save_mesh_grasps(tmp / "figures" / f"{name}.png", mesh, T[top], w[top], title=f"{vid}: {len(T)} grasps (top 200 by confidence)")
     t_ns = k * 1_000_000_000
     scene.mesh("/completed", f"{name}/mesh", mesh.vertices, mesh.faces, frame_id="object", log_time_ns=t_ns)
     scene.grippers("/grasps", f"{name}/grasps", T[::max(1, len(T) // 300)], w[::max(1, len(T) // 300)], frame_id="object", log_time_ns=t_ns)

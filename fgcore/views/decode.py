@@ -14,6 +14,9 @@ from typing import Any
 import numpy as np
 
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
+
+mcap_decoder = lazy("mcap.decoder")
 
 
 class _Obj:
@@ -32,10 +35,7 @@ class _Obj:
 
 
 def _json_decoder_factory():
-    # deferred: optional dependency (mcap), loaded when a recording is read; fgcore.views stays light
-    from mcap.decoder import DecoderFactory
-
-    class JsonDecoderFactory(DecoderFactory):
+    class JsonDecoderFactory(mcap_decoder.DecoderFactory):
         def decoder_for(self, message_encoding, schema):
             if message_encoding != "json":
                 return None

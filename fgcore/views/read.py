@@ -19,11 +19,17 @@ from typing import Any, Iterable, Iterator, Sequence
 import numpy as np
 
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy, loaded
 from fgcore.views.decode import _frame_id, _json_decoder_factory, _msg_time, decode_image
 from fgcore.views.tf_buffer import _TfBuffer
 from fgcore.views.view import VIEW_METADATA, View
 
 log = logging.getLogger("fgcore.views")  # the package's name, as before the split into modules
+
+mcap_exceptions = lazy("mcap.exceptions")
+mcap_reader = lazy("mcap.reader")
+mcap_protobuf_decoder = lazy("mcap_protobuf.decoder")
+mcap_ros2_decoder = lazy("mcap_ros2.decoder")
 
 
 def read_views(
@@ -109,24 +115,18 @@ class _Recording:
     @classmethod
     def open(cls, fh, path: Path, filters: dict[str, set[str]]) -> _Recording:
         """Read the summary and metadata of the open file ``fh`` (one-line error if not MCAP)."""
-        # deferred: optional dependency (mcap, mcap_protobuf), loaded when a recording is read; fgcore.views stays light
-        from mcap.exceptions import McapError
-        from mcap.reader import make_reader
-        from mcap_protobuf.decoder import DecoderFactory
-
+        for module in (mcap_exceptions, mcap_reader, mcap_protobuf_decoder):
+            loaded(module)  # before the try: a missing mcap or mcap_protobuf is an ImportError, not "not readable"
         try:
-            factories = [DecoderFactory(), _json_decoder_factory()]
+            factories = [mcap_protobuf_decoder.DecoderFactory(), _json_decoder_factory()]
             try:  # ROS 2 (cdr) recordings, e.g. the Azure Kinect ROS driver's, when mcap-ros2-support is installed
-                # deferred: optional dependency (mcap_ros2), may be absent
-                from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
-
-                factories.append(Ros2DecoderFactory())
+                factories.append(mcap_ros2_decoder.DecoderFactory())
             except ImportError:  # pragma: no cover
                 pass
-            reader = make_reader(fh, decoder_factories=factories)
+            reader = mcap_reader.make_reader(fh, decoder_factories=factories)
             summary = reader.get_summary()
             if summary is None:
-                raise McapError("no summary section")
+                raise mcap_exceptions.McapError("no summary section")
             topics = {c.topic for c in summary.channels.values()}
             meta_by_time: dict[int, dict[str, str]] = {}
             for m in reader.iter_metadata():

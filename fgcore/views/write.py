@@ -12,44 +12,39 @@ import numpy as np
 
 from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
+from fgcore.lazy import lazy
 from fgcore.transforms import matrix_to_quat
 from fgcore.views.view import DEPTH_ENCODINGS, FORMAT_VERSION, RECORDING_METADATA, VIEW_METADATA, VIEW_PERIOD_NS, View, encode_depth
 from fgcore.viz.mcap_out import McapOut
 
+messages = lazy("foxglove.messages")
+ndimage = lazy("scipy.ndimage")
+
 
 def _stamp(ns: int):
     """Log time (ns) -> foxglove ``Timestamp``."""
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when writing starts
-    from foxglove.messages import Timestamp
-
-    return Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
+    return messages.Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
 
 
 def _transform(ns: int, parent: str, child: str, T: np.ndarray):
     """(4, 4) ``T_parent_child`` at ``ns`` -> foxglove ``FrameTransform`` (quaternion x, y, z, w)."""
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when writing starts
-    from foxglove.messages import FrameTransform, Quaternion, Vector3
-
     q = matrix_to_quat(T[:3, :3])
     t = T[:3, 3]
-    return FrameTransform(
+    return messages.FrameTransform(
         timestamp=_stamp(ns),
         parent_frame_id=parent,
         child_frame_id=child,
-        translation=Vector3(x=float(t[0]), y=float(t[1]), z=float(t[2])),
-        rotation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+        translation=messages.Vector3(x=float(t[0]), y=float(t[1]), z=float(t[2])),
+        rotation=messages.Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
     )
 
 
 def depth_near_mask(depth: np.ndarray, mask: np.ndarray, margin_px: int) -> np.ndarray:
     """(H, W) depth -> a copy that keeps the pixels within ``margin_px`` (Chebyshev distance) of
     the (H, W) bool ``mask`` and is 0 (no return) elsewhere; the input is not modified."""
-    # deferred: heavy dependency (scipy.ndimage, ~0.3 s), which fgcore.views does not otherwise import
-    from scipy.ndimage import maximum_filter
-
     keep = np.asarray(mask, bool)
     if margin_px > 0:
-        keep = maximum_filter(keep, size=2 * int(margin_px) + 1, mode="constant", cval=False)
+        keep = ndimage.maximum_filter(keep, size=2 * int(margin_px) + 1, mode="constant", cval=False)
     return np.where(keep, depth, np.zeros((), depth.dtype))
 
 
@@ -95,9 +90,6 @@ def write_views(
 
     Bytes depend only on the inputs: explicit log times, fixed compression, no wall-clock time.
     """
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when writing starts
-    from foxglove.messages import CameraCalibration, FrameTransforms, RawImage
-
     if depth_encoding not in DEPTH_ENCODINGS:
         raise FuncGraspError(f"depth_encoding: expected one of {', '.join(DEPTH_ENCODINGS)}, got {depth_encoding!r}")
     path = Path(path)
@@ -109,10 +101,10 @@ def write_views(
         out.metadata(RECORDING_METADATA, {"format": FORMAT_VERSION, "topic_prefix": topic_prefix, "world_frame": world_frame,
                                           "object_frame": object_frame, "depth_region": region})
         # Register channels in a fixed order so channel ids do not depend on which views come first.
-        out.channel("/tf", FrameTransforms)
-        out.channel(f"{topic_prefix}/calibration", CameraCalibration)
-        out.channel(f"{topic_prefix}/mask", RawImage)
-        out.channel(f"{topic_prefix}/depth", RawImage)
+        out.channel("/tf", messages.FrameTransforms)
+        out.channel(f"{topic_prefix}/calibration", messages.CameraCalibration)
+        out.channel(f"{topic_prefix}/mask", messages.RawImage)
+        out.channel(f"{topic_prefix}/depth", messages.RawImage)
         for k, view in enumerate(views):
             t = int(view.log_time_ns) if view.log_time_ns else k * VIEW_PERIOD_NS
             if t <= last:
@@ -123,12 +115,12 @@ def write_views(
             tfs = [_transform(t, world_frame, fid, view.T_world_cam)]
             if view.T_world_obj is not None:
                 tfs.append(_transform(t, world_frame, object_frame, view.T_world_obj))
-            out.write("/tf", FrameTransforms(transforms=tfs), t)
+            out.write("/tf", messages.FrameTransforms(transforms=tfs), t)
             K = view.K
             P = [K[0, 0], 0.0, K[0, 2], 0.0, 0.0, K[1, 1], K[1, 2], 0.0, 0.0, 0.0, 1.0, 0.0]
             out.write(
                 f"{topic_prefix}/calibration",
-                CameraCalibration(
+                messages.CameraCalibration(
                     timestamp=_stamp(t), frame_id=fid, width=w, height=h, distortion_model="rational_polynomial" if len(view.D) == 8 else "plumb_bob",
                     D=list(view.D) or [0.0] * 5, K=[float(x) for x in K.reshape(-1)], R=[1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0], P=[float(x) for x in P],
                 ),
@@ -136,10 +128,12 @@ def write_views(
             )
             if view.mask is not None:
                 m = np.where(view.mask, 255, 0).astype(np.uint8)
-                out.write(f"{topic_prefix}/mask", RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding="mono8", step=w, data=m.tobytes()), t)
+                mask_msg = messages.RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding="mono8", step=w, data=m.tobytes())
+                out.write(f"{topic_prefix}/mask", mask_msg, t)
             depth = view.depth if depth_margin_px < 0 or view.mask is None else depth_near_mask(view.depth, view.mask, depth_margin_px)
             data, step = encode_depth(depth, depth_encoding)
-            out.write(f"{topic_prefix}/depth", RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding=depth_encoding, step=step, data=data), t)
+            depth_msg = messages.RawImage(timestamp=_stamp(t), frame_id=fid, width=w, height=h, encoding=depth_encoding, step=step, data=data)
+            out.write(f"{topic_prefix}/depth", depth_msg, t)
             out.metadata(VIEW_METADATA, _view_metadata(view, t))
             n += 1
         out.finish()

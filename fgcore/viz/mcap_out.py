@@ -9,6 +9,10 @@ from __future__ import annotations
 from collections import defaultdict
 from typing import BinaryIO
 
+from fgcore.lazy import lazy
+
+mcap_writer = lazy("mcap.writer")
+
 LIBRARY = "funcgrasp"
 """Library string in the MCAP header (no version numbers, so bytes do not change with them)."""
 
@@ -23,10 +27,7 @@ class McapOut:
     """
 
     def __init__(self, stream: BinaryIO, chunk_size: int = 4 * 1024 * 1024) -> None:
-        # deferred: optional dependency (mcap), loaded when writing starts; this module stays stdlib-only
-        from mcap.writer import CompressionType, Writer
-
-        self.writer = Writer(stream, compression=CompressionType.ZSTD, chunk_size=chunk_size)
+        self.writer = mcap_writer.Writer(stream, compression=mcap_writer.CompressionType.ZSTD, chunk_size=chunk_size)
         self.writer.start(profile="", library=LIBRARY)
         self.schemas: dict[str, int] = {}
         self.channels: dict[str, int] = {}

@@ -25,9 +25,12 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from fgcore.artifacts import atomic_path
+from fgcore.lazy import lazy
 from fgcore.views import matrix_to_quat
 from fgcore.viz.mcap_out import McapOut
 from fgcore.viz.wire import gripper_segments
+
+messages = lazy("foxglove.messages")
 
 DEFAULT_TOPIC = "/scene"
 """Default SceneUpdate topic."""
@@ -46,43 +49,28 @@ def _colors(color, n: int, default=(0.7, 0.7, 0.7, 1.0)) -> np.ndarray:
 
 
 def _stamp(ns: int):
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-    from foxglove.messages import Timestamp
-
-    return Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
+    return messages.Timestamp(sec=int(ns // 1_000_000_000), nsec=int(ns % 1_000_000_000))
 
 
 def _pose(T: np.ndarray | None):
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-    from foxglove.messages import Pose, Quaternion, Vector3
-
     T = np.eye(4) if T is None else np.asarray(T, dtype=np.float64)
     q = matrix_to_quat(T[:3, :3])
-    return Pose(
-        position=Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-        orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+    return messages.Pose(
+        position=messages.Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+        orientation=messages.Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
     )
 
 
 def _color(c):
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-    from foxglove.messages import Color
-
-    return Color(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=float(c[3]))
+    return messages.Color(r=float(c[0]), g=float(c[1]), b=float(c[2]), a=float(c[3]))
 
 
 def _points(p: np.ndarray):
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-    from foxglove.messages import Point3
-
-    return [Point3(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(p, dtype=np.float64)]
+    return [messages.Point3(x=float(x), y=float(y), z=float(z)) for x, y, z in np.asarray(p, dtype=np.float64)]
 
 
 def _metadata(meta: dict | None):
-    # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-    from foxglove.messages import KeyValuePair
-
-    return [KeyValuePair(key=str(k), value=str(v)) for k, v in sorted((meta or {}).items())]
+    return [messages.KeyValuePair(key=str(k), value=str(v)) for k, v in sorted((meta or {}).items())]
 
 
 class SceneWriter:
@@ -114,28 +102,22 @@ class SceneWriter:
         self._items.append((int(log_time_ns), len(self._items), topic, msg))
 
     def _entity(self, topic: str, log_time_ns: int, **kwargs) -> None:
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import SceneEntity
-
         key = (int(log_time_ns), topic)
         if key not in self._entities:
             self._entities[key] = []
             self._add(topic, key, log_time_ns)  # slot filled with the SceneUpdate at close
-        self._entities[key].append(SceneEntity(timestamp=_stamp(log_time_ns), **kwargs))
+        self._entities[key].append(messages.SceneEntity(timestamp=_stamp(log_time_ns), **kwargs))
 
     def transform(self, parent: str, child: str, T_parent_child: np.ndarray, log_time_ns: int = 0, topic: str = "/tf") -> None:
         """A frame transform (4, 4) ``T_parent_child`` on ``topic`` (FrameTransforms)."""
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import FrameTransform, FrameTransforms, Quaternion, Vector3
-
         T = np.asarray(T_parent_child, dtype=np.float64)
         q = matrix_to_quat(T[:3, :3])
-        tf = FrameTransform(
+        tf = messages.FrameTransform(
             timestamp=_stamp(log_time_ns), parent_frame_id=parent, child_frame_id=child,
-            translation=Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-            rotation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+            translation=messages.Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
+            rotation=messages.Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
         )
-        self._add(topic, FrameTransforms(transforms=[tf]), log_time_ns)
+        self._add(topic, messages.FrameTransforms(transforms=[tf]), log_time_ns)
 
     def point_cloud(
         self,
@@ -148,17 +130,14 @@ class SceneWriter:
         pose: np.ndarray | None = None,
     ) -> None:
         """A foxglove PointCloud of (N, 3) points with rgba colours (one (4,) or (N, 4) in [0, 1])."""
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import PackedElementField, PackedElementFieldNumericType, PointCloud
-
         pts = np.asarray(points, dtype=np.float32).reshape(-1, 3)
         rgba = (_colors(colors, len(pts), default=(0.2, 0.45, 1.0, 1.0)) * 255.0 + 0.5).astype(np.uint8)
         rec = np.zeros(len(pts), dtype=[("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("rgba", "u1", (4,))])
         rec["x"], rec["y"], rec["z"], rec["rgba"] = pts[:, 0], pts[:, 1], pts[:, 2], rgba
-        F32, U8 = PackedElementFieldNumericType.Float32, PackedElementFieldNumericType.Uint8
-        fields = [PackedElementField(name=n, offset=4 * i, type=F32) for i, n in enumerate("xyz")]
-        fields += [PackedElementField(name=n, offset=12 + i, type=U8) for i, n in enumerate(("red", "green", "blue", "alpha"))]
-        msg = PointCloud(timestamp=_stamp(log_time_ns), frame_id=frame_id, pose=_pose(pose), point_stride=16, fields=fields, data=rec.tobytes())
+        F32, U8 = messages.PackedElementFieldNumericType.Float32, messages.PackedElementFieldNumericType.Uint8
+        fields = [messages.PackedElementField(name=n, offset=4 * i, type=F32) for i, n in enumerate("xyz")]
+        fields += [messages.PackedElementField(name=n, offset=12 + i, type=U8) for i, n in enumerate(("red", "green", "blue", "alpha"))]
+        msg = messages.PointCloud(timestamp=_stamp(log_time_ns), frame_id=frame_id, pose=_pose(pose), point_stride=16, fields=fields, data=rec.tobytes())
         self._add(topic, msg, log_time_ns)
 
     def mesh(
@@ -175,14 +154,11 @@ class SceneWriter:
         metadata: dict | None = None,
     ) -> None:
         """A triangle mesh entity: (V, 3) vertices, (F, 3) int faces, one RGBA colour."""
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import TriangleListPrimitive
-
         v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
         f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
         if len(f) and (f.min() < 0 or f.max() >= len(v)):
             raise ValueError(f"mesh {entity_id}: face index out of range")
-        tri = TriangleListPrimitive(pose=_pose(pose), points=_points(v), color=_color(_colors(color, 1)[0]), indices=[int(i) for i in f.reshape(-1)])
+        tri = messages.TriangleListPrimitive(pose=_pose(pose), points=_points(v), color=_color(_colors(color, 1)[0]), indices=[int(i) for i in f.reshape(-1)])
         self._entity(topic, log_time_ns, frame_id=frame_id, id=entity_id, triangles=[tri], metadata=_metadata(metadata))
 
     def grippers(
@@ -210,24 +186,21 @@ class SceneWriter:
         per_grasp : one entity per grasp (ids ``<entity_id>/<i>``, selectable in Foxglove) instead
             of one entity for all; ``metadata`` may then be a list of per-grasp dicts.
         """
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import LinePrimitive, LinePrimitiveLineType
-
         seg = gripper_segments(T_frame_gripper, widths)  # (N, 4, 2, 3)
         n = len(seg)
         rgba = _colors(colors, n, default=(0.55, 0.55, 0.55, 1.0))
         if not per_grasp:
             cols = np.repeat(rgba, 8, axis=0)
-            line = LinePrimitive(
-                type=LinePrimitiveLineType.LineList, pose=_pose(None), thickness=float(thickness), scale_invariant=True,
+            line = messages.LinePrimitive(
+                type=messages.LinePrimitiveLineType.LineList, pose=_pose(None), thickness=float(thickness), scale_invariant=True,
                 points=_points(seg.reshape(-1, 3)), colors=[_color(c) for c in cols],
             )
             meta = metadata if isinstance(metadata, dict) else {"n_grasps": n}
             self._entity(topic, log_time_ns, frame_id=frame_id, id=entity_id, lines=[line], metadata=_metadata(meta))
             return
         for i in range(n):
-            line = LinePrimitive(
-                type=LinePrimitiveLineType.LineList, pose=_pose(None), thickness=float(thickness), scale_invariant=True,
+            line = messages.LinePrimitive(
+                type=messages.LinePrimitiveLineType.LineList, pose=_pose(None), thickness=float(thickness), scale_invariant=True,
                 points=_points(seg[i].reshape(-1, 3)), color=_color(rgba[i]),
             )
             meta = metadata[i] if isinstance(metadata, (list, tuple)) else metadata
@@ -245,9 +218,6 @@ class SceneWriter:
         log_time_ns: int = 0,
     ) -> None:
         """Spheres (e.g. sphere primitives): (N, 3) centres, (N,) or scalar radii, colours."""
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import SpherePrimitive, Vector3
-
         c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
         r = np.broadcast_to(np.asarray(radii, dtype=np.float64), (len(c),))
         rgba = _colors(colors, len(c), default=(1.0, 0.55, 0.1, 0.6))
@@ -258,15 +228,12 @@ class SceneWriter:
             T = np.eye(4)
             T[:3, 3] = c[i]
             d = float(2 * r[i])
-            prims.append(SpherePrimitive(pose=_pose(T), size=Vector3(x=d, y=d, z=d), color=_color(rgba[i])))
+            prims.append(messages.SpherePrimitive(pose=_pose(T), size=messages.Vector3(x=d, y=d, z=d), color=_color(rgba[i])))
         self._entity(topic, log_time_ns, frame_id=frame_id, id=entity_id, spheres=prims)
 
     # -- output ----------------------------------------------------------------------------
     def close(self) -> Path:
         """Write the file (atomically) and return its path; later calls do nothing."""
-        # deferred: optional dependency (foxglove SDK, a native extension), loaded when a scene is written
-        from foxglove.messages import SceneUpdate
-
         if self._closed:
             return self.path
         self._closed = True
@@ -276,7 +243,7 @@ class SceneWriter:
                 out.metadata("funcgrasp.scene", self._meta)
             for t, _, topic, msg in sorted(self._items, key=lambda x: (x[0], x[1])):
                 if isinstance(msg, tuple):
-                    msg = SceneUpdate(entities=self._entities[msg])
+                    msg = messages.SceneUpdate(entities=self._entities[msg])
                 out.write(topic, msg, t)
             out.finish()
         return self.path

@@ -1,0 +1,188 @@
+"""The one place where fgcore defers an import: ``name = lazy("dotted.module")`` at a module's top.
+
+Every other import in ``fgcore`` is at module top (``tests/test_lazy.py`` checks it). A module
+that must not load a heavy optional dependency when it is imported (the CLI's start-up, the
+torch-free contracts, a plot written only on request) names it at its top::
+
+    from fgcore.lazy import lazy
+
+    torch = lazy("torch")                # nothing imported yet
+    messages = lazy("foxglove.messages")
+
+    def f():
+        return torch.zeros(3), messages.Timestamp(sec=0, nsec=0)   # imported here, once
+
+``lazy(name)`` returns a :class:`LazyModule`, a ``types.ModuleType`` whose ``__getattr__``
+imports the real module with ``importlib.import_module`` on the first attribute access and then
+copies its attributes into the proxy, so later lookups are plain attribute lookups (an attribute
+the module gains later, e.g. a submodule imported afterwards, is fetched from it and cached on
+first use; setting an attribute sets it on the real module). Until then nothing is imported and
+``name`` is not in ``sys.modules``. The copy is taken once: a global that the module itself
+rebinds later would read stale through the proxy (fgcore reads functions, classes, constants
+and submodules through them, none rebound). At interpreter exit the proxies drop their copies
+(``_unload``): like the function-level imports they replace, they keep nothing alive into the
+teardown. ``loaded(proxy)`` imports at a chosen place where the import statement's position
+mattered (before a broad ``try``, or before a timed step). ``DEFERRED`` lists every deferred
+module with why; ``lazy`` of any other name is an error, so the registry is the complete list
+(``tests/test_lazy.py`` checks both ways).
+
+Why not ``importlib.util.LazyLoader``: it must find the module's spec at once (which imports
+the parent packages, and fails when an optional package such as ``mcap_ros2`` is absent), it
+puts the not-yet-executed module in ``sys.modules`` (a library that tests ``"torch" in
+sys.modules`` would then load it, and the light-import checks could no longer tell), and its
+documentation excludes extension modules (``pybullet``: their loader creates the module
+itself). A proxy that calls ``import_module`` is the import statement run later: the same real
+module, its import errors at the first use, ``sys.modules`` unchanged before then. A proxy
+pickles by name (``lazy(name)`` again on the other side, e.g. in a Ray task).
+
+Special case: ``matplotlib.pyplot`` is imported only after ``matplotlib.use("Agg")`` (the
+headless backend, which the plotting functions selected before importing pyplot and
+``fgcore.viz.plots`` selects at its top).
+"""
+
+from __future__ import annotations
+
+import atexit
+import importlib
+import types
+
+_HEAVY = "heavy optional dependency"
+_CLI = "CLI start-up: `funcgrasp --help` imports the command's module, which imports this when the command runs"
+_TORCH = "it imports torch; `import fgcore.predict` (the Python API, the CLI's predict) loads no torch"
+
+DEFERRED: dict[str, str] = {
+    # third-party packages
+    "PIL.Image": f"{_HEAVY} (PIL); only reading or writing PNG files needs it (fgcore.observation, the predict demo)",
+    "coacd": f"{_HEAVY} (a native convex decomposition); needed on a decomposition cache miss only",
+    "dvc.api": f"{_HEAVY} (dvc, ~0.35 s); only `funcgrasp experiments` reads `dvc exp show`",
+    "dvclive": f"{_HEAVY}: it imports dvc and its logging set-up; only training curves need it (fit_primitives never does)",
+    "foxglove.messages": "optional dependency (foxglove SDK, a native extension), loaded when a scene or recording is written",
+    "h5py": f"{_HEAVY}; only the ACRONYM .h5 export of predicted grasps needs it",
+    "matplotlib.colors": f"{_HEAVY} (matplotlib); only the primitives' plot colours need it",
+    "matplotlib.pyplot": f"{_HEAVY} (matplotlib, ~1 s); plots are drawn on request; matplotlib.use('Agg') runs first",
+    "mcap.decoder": "optional dependency (mcap), loaded when a recording is read; fgcore.views stays light",
+    "mcap.exceptions": "optional dependency (mcap), loaded when a recording is read; fgcore.views stays light",
+    "mcap.reader": "optional dependency (mcap), loaded when a recording is read; fgcore.views stays light",
+    "mcap.writer": "optional dependency (mcap), loaded when writing starts; fgcore.viz.mcap_out stays stdlib-only",
+    "mcap_protobuf.decoder": "optional dependency (mcap_protobuf), loaded when a recording is read; fgcore.views stays light",
+    "mcap_ros2.decoder": "optional dependency (mcap_ros2), may be absent: ROS 2 recordings are decoded when it is installed",
+    "mcap_ros2.writer": f"{_HEAVY} (mcap_ros2); only the ros2 export of predicted grasps needs it",
+    "open3d": f"{_HEAVY} (~3 s to import); modules also used without it (mesh helpers, plots, the predict API) stay light",
+    "pybullet": "importing it prints a banner, and only a simulation world needs it",
+    "pybullet_utils.bullet_client": "with pybullet (its package): only a simulation world needs it",
+    "scipy.ndimage": f"{_HEAVY} (scipy.ndimage, ~0.3 s), which fgcore.views does not otherwise import",
+    "skimage.measure": "optional dependency (scikit-image), needed for the marching cubes only",
+    "sklearn.cluster": f"{_HEAVY} (scikit-learn); only the sklearn Mean Shift engine needs it",
+    "sklearn.metrics": f"{_HEAVY} (scikit-learn); only the NSGF evaluation (validity AUC) needs it",
+    "threadpoolctl": "optional dependency (with scikit-learn); only the sklearn Mean Shift engine needs it",
+    "torch": f"{_HEAVY} (~2 s); the contracts, the gripper model, the targets, the mesh metrics and fgcore.predict stay torch-free",
+    # fgcore modules
+    "fgcore.config": f"{_CLI} (fgcore.experiments_cli; fgcore.config loads yaml and numpy)",
+    "fgcore.dataset.procedural": "it imports trimesh and scipy; the predict demo loads it when it makes an object",
+    "fgcore.evaluation.experiments": f"{_CLI} (fgcore.experiments_cli; it loads pyarrow)",
+    "fgcore.evaluation.run": f"{_CLI} (fgcore.experiments_cli; it loads pyarrow, trimesh and scipy)",
+    "fgcore.geometry.field": _TORCH,
+    "fgcore.geometry.infer": "it imports torch; the ACRONYM mesh helpers of fgcore.geometry.real need none",
+    "fgcore.geometry.train": _TORCH,
+    "fgcore.nsgf.infer": _TORCH,
+    "fgcore.predict": f"{_CLI} (fgcore.predict_cli; fgcore.predict loads trimesh, scipy and pyarrow)",
+    "fgcore.predict.api": "`import fgcore` stays light; `fgcore.GraspPredictor` loads it (fgcore.predict: trimesh, scipy, pyarrow)",
+    "fgcore.predict.outputs": f"{_CLI} (fgcore.predict_cli; with fgcore.predict)",
+    "fgcore.predict.settings": f"{_CLI} (fgcore.predict_cli; with fgcore.predict)",
+    "fgcore.primitives.segnet": f"{_TORCH}; fgcore.primitives.infer is otherwise numpy-only",
+    "fgcore.sim": "it imports trimesh, scipy and pyarrow; antipodal sampling and the scoring helpers need none of them",
+    "fgcore.sim.ray_runner": "it imports ray; only the Ray runner ($FUNCGRASP_RUNNER=ray) needs it, the local default never pays it",
+    "fgcore.transfer.pipeline": _TORCH,
+    "fgcore.transfer.run": _TORCH,
+    "fgcore.viz.plots": "it imports matplotlib (pyplot) at its top; its PNGs are written on request",
+    "fgcore.viz.scene": "it imports mcap and mcap_protobuf at its top; fgcore.predict writes scene.mcap in write_outputs only",
+}
+"""Every module imported through ``lazy``: dotted name -> why it is deferred (one line)."""
+
+
+def _agg_backend() -> None:
+    importlib.import_module("matplotlib").use("Agg")
+
+
+_BEFORE = {"matplotlib.pyplot": _agg_backend}
+"""Called once before the module is imported (by its first attribute access)."""
+
+_MODULE = "__lazy_module__"  # the proxy's own key for the real module, once loaded
+
+
+def _load(proxy: LazyModule) -> types.ModuleType:
+    """Import the real module of ``proxy`` (once) and copy its attributes into the proxy."""
+    module = proxy.__dict__.get(_MODULE)
+    if module is None:
+        name = proxy.__dict__["__name__"]
+        if name in _BEFORE:
+            _BEFORE[name]()
+        module = importlib.import_module(name)
+        proxy.__dict__.update(vars(module))
+        proxy.__dict__[_MODULE] = module
+    return module
+
+
+class LazyModule(types.ModuleType):
+    """A stand-in for module ``name`` that imports it on the first attribute access.
+
+    Its methods are dunders only: the copied attributes of the real module (which may include a
+    ``_load`` of its own) live in the instance dict and would shadow ordinary method names."""
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name, DEFERRED[name])
+
+    def __getattr__(self, attr: str) -> object:
+        # Called only when the proxy's dict lacks ``attr``: before the load every attribute
+        # (ModuleType's own __name__, __doc__, __spec__, ... aside), after it one the module gained since.
+        value = getattr(_load(self), attr)
+        self.__dict__[attr] = value
+        return value
+
+    def __setattr__(self, attr: str, value: object) -> None:
+        setattr(_load(self), attr, value)
+        self.__dict__[attr] = value
+
+    def __delattr__(self, attr: str) -> None:
+        delattr(_load(self), attr)
+        self.__dict__.pop(attr, None)
+
+    def __reduce__(self):
+        return lazy, (self.__dict__["__name__"],)  # pickled by name (e.g. in a Ray task's globals)
+
+    def __repr__(self) -> str:
+        state = "loaded" if _MODULE in self.__dict__ else "not loaded"
+        return f"<lazy module {self.__dict__['__name__']!r} ({state})>"
+
+
+def loaded(proxy: types.ModuleType) -> types.ModuleType:
+    """Import ``proxy``'s module now and return it (a real module is returned as it is): where the
+    first use sits inside a broad ``try`` (a missing package stays an ``ImportError``, not the
+    ``except``'s message) or inside a timed step (the import is not counted in it)."""
+    return _load(proxy) if isinstance(proxy, LazyModule) else proxy
+
+
+_PROXIES: dict[str, LazyModule] = {}
+
+
+@atexit.register
+def _unload() -> None:
+    """At interpreter exit, before modules are torn down: the proxies drop what they copied.
+
+    A function-level import kept nothing alive; copies held by module-level proxies would keep
+    modules (e.g. ``pybullet``, in the copy of ``pybullet_utils.bullet_client``) alive into the
+    teardown, whose clearing of their globals then breaks the ``__del__`` of objects still using
+    them (a cached simulator's BulletClient)."""
+    for name, proxy in _PROXIES.items():
+        proxy.__dict__.clear()
+        types.ModuleType.__init__(proxy, name, DEFERRED.get(name))
+
+
+def lazy(name: str) -> LazyModule:
+    """The proxy of module ``name`` (one per name), which must be registered in ``DEFERRED``."""
+    if name not in DEFERRED:
+        raise ValueError(f"fgcore.lazy: {name!r} is not a registered deferred import; add it to DEFERRED in fgcore/lazy.py "
+                         "with a one-line reason, or import it at module top")
+    if name not in _PROXIES:
+        _PROXIES[name] = LazyModule(name)
+    return _PROXIES[name]
