@@ -47,7 +47,7 @@ import importlib
 import types
 
 _HEAVY = "heavy optional dependency"
-_CLI = "CLI start-up: `funcgrasp --help` imports the command's module, which imports this when the command runs"
+_CLI = "CLI start-up: `funcgrasp --help` imports"
 _TORCH = "it imports torch; `import fgcore.predict` (the Python API, the CLI's predict) loads no torch"
 
 DEFERRED: dict[str, str] = {
@@ -57,7 +57,7 @@ DEFERRED: dict[str, str] = {
     "dvc.api": f"{_HEAVY} (dvc, ~0.35 s); only `funcgrasp experiments` reads `dvc exp show`",
     "dvclive": f"{_HEAVY}: it imports dvc and its logging set-up; only training curves need it (fit_primitives never does)",
     "foxglove.messages": "optional dependency (foxglove SDK, a native extension), loaded when a scene or recording is written",
-    "h5py": f"{_HEAVY}; only the ACRONYM .h5 export of predicted grasps needs it",
+    "h5py": f"{_HEAVY}; fgcore.predict needs it only for the ACRONYM .h5 export of its grasps",
     "matplotlib.colors": f"{_HEAVY} (matplotlib); only the primitives' plot colours need it",
     "matplotlib.pyplot": f"{_HEAVY} (matplotlib, ~1 s); plots are drawn on request; matplotlib.use('Agg') runs first",
     "mcap.decoder": "optional dependency (mcap), loaded when a recording is read; fgcore.views stays light",
@@ -77,18 +77,18 @@ DEFERRED: dict[str, str] = {
     "threadpoolctl": "optional dependency (with scikit-learn); only the sklearn Mean Shift engine needs it",
     "torch": f"{_HEAVY} (~2 s); the contracts, the gripper model, the targets, the mesh metrics and fgcore.predict stay torch-free",
     # fgcore modules
-    "fgcore.config": f"{_CLI} (fgcore.experiments_cli; fgcore.config loads yaml and numpy)",
+    "fgcore.config": f"{_CLI} fgcore.experiments_cli, whose command alone needs it (yaml, numpy)",
     "fgcore.dataset.procedural": "it imports trimesh and scipy; the predict demo loads it when it makes an object",
-    "fgcore.evaluation.experiments": f"{_CLI} (fgcore.experiments_cli; it loads pyarrow)",
-    "fgcore.evaluation.run": f"{_CLI} (fgcore.experiments_cli; it loads pyarrow, trimesh and scipy)",
+    "fgcore.evaluation.experiments": f"{_CLI} fgcore.experiments_cli, whose command alone needs it (pyarrow)",
+    "fgcore.evaluation.run": f"{_CLI} fgcore.experiments_cli, whose command alone needs it (pyarrow, trimesh, scipy)",
     "fgcore.geometry.field": _TORCH,
     "fgcore.geometry.infer": "it imports torch; the ACRONYM mesh helpers of fgcore.geometry.real need none",
     "fgcore.geometry.train": _TORCH,
     "fgcore.nsgf.infer": _TORCH,
-    "fgcore.predict": f"{_CLI} (fgcore.predict_cli; fgcore.predict loads trimesh, scipy and pyarrow)",
+    "fgcore.predict": f"{_CLI} fgcore.predict_cli, whose command alone needs it (trimesh, scipy, pyarrow)",
     "fgcore.predict.api": "`import fgcore` stays light; `fgcore.GraspPredictor` loads it (fgcore.predict: trimesh, scipy, pyarrow)",
-    "fgcore.predict.outputs": f"{_CLI} (fgcore.predict_cli; with fgcore.predict)",
-    "fgcore.predict.settings": f"{_CLI} (fgcore.predict_cli; with fgcore.predict)",
+    "fgcore.predict.outputs": f"{_CLI} fgcore.predict_cli, whose command alone needs it (with fgcore.predict)",
+    "fgcore.predict.settings": f"{_CLI} fgcore.predict_cli, whose command alone needs it (with fgcore.predict)",
     "fgcore.primitives.segnet": f"{_TORCH}; fgcore.primitives.infer is otherwise numpy-only",
     "fgcore.sim": "it imports trimesh, scipy and pyarrow; antipodal sampling and the scoring helpers need none of them",
     "fgcore.sim.ray_runner": "it imports ray; only the Ray runner ($FUNCGRASP_RUNNER=ray) needs it, the local default never pays it",
