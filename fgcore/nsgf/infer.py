@@ -60,8 +60,8 @@ class InferConfig:
     penetration_tolerance: float = 0.002
     """Surface points may enter the boxes this deep (m); negative: the boxes are grown by that
     much, so the hand must clear the surface points by it. The simulator's start test lets the
-    hand 1 mm into the object's convex parts, which bulge up to 4 / 7 mm beyond a mug's / bowl's
-    inner wall (p95 2.7 / 5.1 mm on one of each, docs/evaluation.md), so on a cavity a hand has to clear the true
+    hand 1 mm into the object's convex parts, which reach beyond the mesh by up to 4.0 / 6.8 mm on
+    a mug / bowl (p95 2.4 / 4.9 mm; ``benchmarks.decomposition_bulge``, docs/evaluation.md), so on a cavity a hand has to clear the true
     wall by ~2 mm to start free (``transfer.infer`` uses -0.002)."""
     observed_points: int = 4096
     """When the caller gives the observed depth points (``infer_grasps(observed=...)``: the view's
