@@ -24,13 +24,14 @@ from fgcore.artifacts import write_json
 from fgcore.config import load_stage
 from fgcore.dataset.objects import accepted, load_mesh, read_objects
 from fgcore.sim import SimConfig, object_spec
+from fgcore.sim.decompose import load_parts
 
 QUANTILES = (50, 95, 99, 100)
 
 
 def bulge(mesh: trimesh.Trimesh, config: SimConfig, n: int, seed: int) -> dict:
     """Quantiles (m) of the signed distance outside ``mesh`` of ``n`` points on its parts' surfaces."""
-    parts = trimesh.load(object_spec(mesh, config).decomposition, force="mesh", process=False)
+    parts = trimesh.util.concatenate([trimesh.Trimesh(v, f, process=False) for v, f in load_parts(object_spec(mesh, config).decomposition)])
     pts, _ = trimesh.sample.sample_surface(parts, n, seed=seed)
     outside = -trimesh.proximity.signed_distance(mesh, pts)  # trimesh: > 0 inside
     q = np.percentile(outside, QUANTILES)
