@@ -96,6 +96,10 @@ def test_every_stage_output_exists_and_is_readable(tiny_project):
         assert (a / rel).is_file(), rel
     labels = read_grasps(a / "annotate_source" / "mug" / "source_grasps.parquet")
     assert labels.num_rows > 0 and any(labels.column("success").to_pylist())
+    from fgcore.sim.decompose import valid_parts_file
+
+    carried = list((a / "fit_source" / "mug" / "decomp").glob("*.obj"))  # the source's simulator object travels with the fit
+    assert len(carried) == 1 and valid_parts_file(carried[0])
     # tiny networks are too weak for good grasps: check the plumbing, not the quality
     files = sorted((a / "transfer" / "mug" / "grasps").glob("*/*.parquet"))
     assert any(f.name == "antipodal_cloud.parquet" for f in files)

@@ -18,7 +18,7 @@ import time
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 import pyarrow as pa
@@ -40,6 +40,8 @@ from fgcore.nsgf.infer import InferConfig, infer_grasps
 from fgcore.nsgf.model import NSGFConfig, build_model, run_field, save_nsgf
 from fgcore.nsgf.targets import TargetConfig, build_targets, check_labels, contact_records, label_points
 from fgcore.sim import make_runner, run_trials, start_free
+from fgcore.sim.decompose import carry
+from fgcore.sim.runner import decomposition_for
 from fgcore.viz.scene import SceneWriter
 from fgcore.viz.wire import success_colors
 
@@ -335,9 +337,12 @@ def _simulate(table: pa.Table, mesh, cfg: FitSourceConfig, trial_fn, rng: np.ran
     }
 
 
-def write_source_fit(fit: SourceFit, out_dir: str | Path, cfg: FitSourceConfig, category: str) -> Path:
-    """Write nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap (atomic dir)."""
+def write_source_fit(fit: SourceFit, out_dir: str | Path, cfg: FitSourceConfig, category: str, carried: Sequence[Path] = ()) -> Path:
+    """Write nsgf.pt, field.npz, grasps.parquet, metrics.json, history.csv, field.png, field.mcap
+    and, under ``decomp/``, copies of the ``carried`` cached decompositions (atomic dir)."""
     with atomic_dir(out_dir, SIDECARS) as tmp:
+        for path in carried:
+            carry(path, tmp / "decomp")
         save_nsgf(fit.model, tmp / "nsgf.pt", {"category": category, "object_id": fit.metrics.get("object_id"),
                                                "scale": float(np.linalg.norm(fit.mesh.extents)), "geometry": cfg.geometry})
         write_grasps(fit.grasps, tmp / "grasps.parquet")
@@ -413,7 +418,9 @@ def run_fit_source(category: str, base: BaseConfig, cfg: FitSourceConfig, sim_cf
         trial_fn = lambda m, TT, ww: run_trials(m, TT, ww, sim_cfg, runner)  # noqa: E731
         free_fn = lambda m, TT, ww: start_free(m, TT, ww, sim_cfg)  # noqa: E731
     fit = fit_source(mesh, T, w, s, field_, cfg, base, category, trial_fn=trial_fn, free_fn=free_fn, object_id=oid)
-    write_source_fit(fit, out_dir, cfg, category)
+    # the source's simulator object travels with the fit: transfer and predict start-test the
+    # source's grasps on it, and a cold CoACD run of a mug source takes ~30 s (seed_cache)
+    write_source_fit(fit, out_dir, cfg, category, carried=[decomposition_for(mesh, sim_cfg)] if sim_cfg is not None else [])
     log.info("fit_source %s: %s", category, {k: fit.metrics.get(k) for k in ("heldout_validity_accuracy", "heldout_validity_auc",
                                                                              "sim_success_rate", "labels_success_rate")})
     return fit.metrics

@@ -187,6 +187,50 @@ def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int 
     return path
 
 
+def carry(path: str | Path, dest_dir: str | Path) -> Path:
+    """Copy the cached decomposition at ``path`` (a ``decomposition`` result) with its content hash
+    into ``dest_dir`` under its cache name, so that an artifact folder carries it to another
+    machine (``seed_cache``) -> the copy's path."""
+    path, dest = Path(path), Path(dest_dir) / Path(path).name
+    if not valid_parts_file(path):
+        raise FuncGraspError(f"{path}: not a valid cached decomposition, nothing to carry")
+    data = path.read_bytes()
+    with atomic_path(dest) as tmp:
+        tmp.write_bytes(data)
+    with atomic_path(digest_path(dest)) as tmp:
+        tmp.write_text(hashlib.sha256(data).hexdigest() + "\n")
+    return dest
+
+
+def seed_cache(src_dir: str | Path) -> int:
+    """Copy the decompositions an artifact folder carries (``carry``) into this machine's cache
+    where they are missing or invalid -> how many were copied (a missing folder: 0).
+
+    Their names are the cache keys (the hash of mesh, settings and seed, ``decomposition``), so a
+    carried file is only ever found for the mesh and settings it was made for, and the cache holds
+    the bytes CoACD would have written. A carried file that fails its content hash is skipped with
+    a warning (the decomposition is then computed where it is needed, as without it).
+    """
+    src_dir = Path(src_dir)
+    if not src_dir.is_dir():
+        return 0
+    copied = 0
+    for src in sorted(src_dir.glob("*.obj")):
+        dest = cache_dir() / "decomp" / src.name
+        if dest.is_file() and valid_parts_file(dest):
+            continue
+        if not valid_parts_file(src):
+            log.warning("%s: carried decomposition does not match its content hash; not used", src)
+            continue
+        data = src.read_bytes()
+        with atomic_path(dest) as tmp:
+            tmp.write_bytes(data)
+        with atomic_path(digest_path(dest)) as tmp:
+            tmp.write_text(hashlib.sha256(data).hexdigest() + "\n")
+        copied += 1
+    return copied
+
+
 def content_path(sha256: str) -> Path:
     """Where a decomposition shipped by content lives in this machine's cache:
     ``<cache_dir>/content/<sha256>.obj`` (``materialise``)."""

@@ -17,6 +17,7 @@ import multiprocessing as mp
 import os
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Protocol, Sequence
 
 import numpy as np
@@ -133,10 +134,17 @@ def runner_kind() -> str:
     return kind
 
 
+def decomposition_for(mesh, config: SimConfig) -> Path:
+    """The cached convex decomposition of ``mesh`` at ``config``'s settings (computed on a miss),
+    before the part simplification ``object_spec`` applies: what an artifact folder carries
+    (``fgcore.sim.decompose.carry``)."""
+    return decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls, faces=config.decomposition_faces,
+                         effort=config.decomposition_effort)
+
+
 def object_spec(mesh, config: SimConfig) -> ObjectSpec:
     """Decompose ``mesh`` (cached) and compute its mass properties for the simulator."""
-    path = simplified(decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls, faces=config.decomposition_faces,
-                                    effort=config.decomposition_effort), config.hull_tolerance)
+    path = simplified(decomposition_for(mesh, config), config.hull_tolerance)
     if mesh.is_watertight and mesh.volume > 1e-9:
         solid = mesh
     else:  # open mesh: mass properties of the convex parts

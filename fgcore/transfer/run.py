@@ -39,6 +39,7 @@ from fgcore.nsgf.model import NSGF, load_nsgf, save_nsgf
 from fgcore.primitives.segnet import load_segnet
 from fgcore.schemas import GEOMETRY_SCHEMA, TARGETS_SCHEMA  # noqa: F401 (re-exported)
 from fgcore.sim import make_runner
+from fgcore.sim.decompose import seed_cache
 from fgcore.transfer.fanout import map_targets
 from fgcore.transfer.pipeline import TransferConfig, observed_in, prepare_source, transfer_target
 from fgcore.transforms import invert, table_plane
@@ -90,6 +91,9 @@ def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
 
 
 def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=None):
+    """The prepared ``Source`` of a category (``prepare_source``), its start test on the source's
+    simulator object that fit_source carries (``decomp/``, into this machine's cache first)."""
+    seed_cache(inp.fit_source / "decomp")
     mesh = load_mesh(require(inp.source / "mesh.ply", "annotate_source"))
     labels = read_grasps(require(inp.source / "source_grasps.parquet", "annotate_source"))
     T, w = poses_and_widths(labels)

@@ -252,3 +252,28 @@ def test_decimated_fast_decomposition_has_its_own_cache_entry_and_keeps_the_cavi
 
     with pytest.raises(FuncGraspError, match="decomposition_effort"):
         from_dict(SimConfig, {"decomposition_effort": "quick"}, "sim")
+
+
+def test_a_carried_decomposition_seeds_another_machines_cache(tmp_path, monkeypatch):
+    import fgcore.sim.decompose as dec
+    from fgcore.sim.runner import decomposition_for
+
+    cfg = SimConfig(decomposition_threshold=0.2, max_convex_hulls=8, decomposition_faces=400, decomposition_effort="fast")
+    tube = trimesh.creation.annulus(r_min=0.03, r_max=0.035, height=0.08, sections=128)
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "here"))
+    made = decomposition_for(tube, cfg)
+    carried = dec.carry(made, tmp_path / "artifact" / "decomp")
+    assert carried.name == made.name and carried.read_bytes() == made.read_bytes()
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "there"))  # another machine: an empty cache
+    assert dec.seed_cache(tmp_path / "missing") == 0
+    assert dec.seed_cache(tmp_path / "artifact" / "decomp") == 1
+    monkeypatch.setattr(dec, "convex_parts", lambda *a, **k: pytest.fail("CoACD ran although the decomposition was carried"))
+    found = decomposition_for(tube, cfg)
+    assert found.parent.parent == tmp_path / "there" and found.read_bytes() == made.read_bytes()
+    assert dec.seed_cache(tmp_path / "artifact" / "decomp") == 0  # already there
+    # a carried file that no longer matches its content hash is never copied
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "third"))
+    carried.write_bytes(carried.read_bytes().replace(b"0.0", b"0.5", 2))
+    assert dec.seed_cache(tmp_path / "artifact" / "decomp") == 0 and not list((tmp_path / "third").rglob("*.obj"))
+    with pytest.raises(FuncGraspError, match="nothing to carry"):
+        dec.carry(carried, tmp_path / "elsewhere")
