@@ -120,7 +120,11 @@ def write_parts_obj(parts: list[tuple[np.ndarray, np.ndarray]], path: Path) -> N
         lines.extend(f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in v)
         lines.extend(f"f {a + offset} {b + offset} {c + offset}" for a, b, c in f)
         offset += len(v)
-    data = ("\n".join(lines) + "\n").encode()
+    write_with_digest(path, ("\n".join(lines) + "\n").encode())
+
+
+def write_with_digest(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` and its sha256 to the sidecar (``digest_path``), both atomically."""
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
     with atomic_path(digest_path(path)) as tmp:
@@ -194,11 +198,7 @@ def carry(path: str | Path, dest_dir: str | Path) -> Path:
     path, dest = Path(path), Path(dest_dir) / Path(path).name
     if not valid_parts_file(path):
         raise FuncGraspError(f"{path}: not a valid cached decomposition, nothing to carry")
-    data = path.read_bytes()
-    with atomic_path(dest) as tmp:
-        tmp.write_bytes(data)
-    with atomic_path(digest_path(dest)) as tmp:
-        tmp.write_text(hashlib.sha256(data).hexdigest() + "\n")
+    write_with_digest(dest, path.read_bytes())
     return dest
 
 
@@ -222,11 +222,7 @@ def seed_cache(src_dir: str | Path) -> int:
         if not valid_parts_file(src):
             log.warning("%s: carried decomposition does not match its content hash; not used", src)
             continue
-        data = src.read_bytes()
-        with atomic_path(dest) as tmp:
-            tmp.write_bytes(data)
-        with atomic_path(digest_path(dest)) as tmp:
-            tmp.write_text(hashlib.sha256(data).hexdigest() + "\n")
+        write_with_digest(dest, src.read_bytes())
         copied += 1
     return copied
 
@@ -254,10 +250,7 @@ def materialise(sha256: str, fetch) -> Path:
     got = hashlib.sha256(data).hexdigest()
     if got != sha256:
         raise FuncGraspError(f"decomposition {sha256[:12]}: shipped bytes hash to {got[:12]}, not to their name")
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(data)
-    with atomic_path(side) as tmp:
-        tmp.write_text(sha256 + "\n")
+    write_with_digest(path, data)  # its sidecar holds got == sha256
     return path
 
 
