@@ -14,7 +14,8 @@ too) goes through ``fgcore.predict.predict`` ``--repeats`` times in one process:
   transfer, simulator filtering, fine-tuning, dense inference, table check), plus the output
   writing (grasps.parquet, scene.mcap, best.png) timed separately.
 
-Target: a frame <= 15 s on 2 CPU cores (warm, writing included). Wall and process CPU seconds
+Target: a frame <= 3 s on 2 CPU cores in a warm process (the performance issue; 15 s until 17 Dec 2026,
+which ``predict_17dec_c*.json`` and earlier results were checked against), writing included. Wall and process CPU seconds
 (children included: the simulator runs in worker processes) and the machine's load average are
 recorded, because the shared machine's load changes the wall times a lot. Also recorded: whether
 the best grasp holds in the simulator on the true mesh.
@@ -36,7 +37,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "predict.json"
-TARGET_S = 15.0
+TARGET_S = 3.0
 
 
 def _cpu() -> float:
