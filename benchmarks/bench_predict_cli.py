@@ -34,14 +34,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "predict_cli.json"
 TARGET_S = 8.0
-BUNDLE_STAGES = ("train_pose", "train_completion", "train_segmentation", "annotate_source", "fit_source")
+def copy_bundle(src: Path, dest: Path, categories: list[str], carried: bool) -> Path:
+    """Copy the stage folders of bundle ``src`` that ``predict`` reads for ``categories``
+    (``fgcore.predict.Bundle.files``) into ``dest``; without ``carried`` the copies lack ``decomp/``."""
+    from fgcore.predict import Bundle
 
-
-def copy_bundle(src: Path, dest: Path, carried: bool) -> Path:
-    """Copy the stages ``predict`` reads from bundle ``src`` into ``dest``; without ``carried``
-    the copies of fit_source lack ``decomp/``."""
-    for stage in BUNDLE_STAGES:
-        shutil.copytree(src / stage, dest / stage, ignore=None if carried else shutil.ignore_patterns("decomp"))
+    folders = {path.parent.relative_to(src) for c in categories for path, _ in Bundle(src).files(c).values()}
+    for rel in sorted(folders):
+        shutil.copytree(src / rel, dest / rel, ignore=None if carried else shutil.ignore_patterns("decomp"))
     return dest
 
 
@@ -72,9 +72,10 @@ def main(argv: list[str] | None = None) -> dict:
               "bundle": a.bundle, "target_s": TARGET_S, "categories": {}}
     with tempfile.TemporaryDirectory(prefix="bench_predict_cli_") as tmp:
         tmp = Path(tmp)
-        bundles = {"bundle": copy_bundle(Path(a.bundle), tmp / "bundle", True),
-                   "without_carried": copy_bundle(Path(a.bundle), tmp / "without_carried", False)}
-        for category in [c for c in a.categories.split(",") if c]:
+        categories = [c for c in a.categories.split(",") if c]
+        bundles = {"bundle": copy_bundle(Path(a.bundle), tmp / "bundle", categories, True),
+                   "without_carried": copy_bundle(Path(a.bundle), tmp / "without_carried", categories, False)}
+        for category in categories:
             demo = tmp / f"demo_{category}"
             write_demo(demo, demo_scene(category))
             runs = {}
