@@ -12,6 +12,9 @@ from fgcore import gripper
 from fgcore.config import check
 from fgcore.gripper import GripperSpec
 
+DECOMPOSITION_EFFORTS = ("standard", "fast", "vhacd")
+"""The names of ``SimConfig.decomposition_effort`` (``fgcore.sim.decompose.EFFORTS`` defines them)."""
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -81,7 +84,8 @@ class SimConfig:
     """The mesh is decimated to at most this many faces before CoACD (``fgcore.sim.decompose.decimated``;
     0 = decompose it as it is). Transfer's filter sets it for the completed meshes (``transfer.filter_decomposition_faces``)."""
     decomposition_effort: str = "standard"
-    """CoACD's search: ``standard`` or ``fast`` (``fgcore.sim.decompose.EFFORTS``)."""
+    """The decomposition: CoACD's ``standard`` or ``fast`` search, or pybullet's ``vhacd`` (faster,
+    coarser; ``fgcore.sim.decompose.EFFORTS``)."""
     collision_margin: float = 0.006
     """Bullet collision margin of the object's convex parts (m): contacts act on the parts grown
     by about it; 0 keeps Bullet's default (about 1 mm for these meshes). 6 mm: FleX drops grasps
@@ -122,6 +126,6 @@ class SimConfig:
         check(0 < self.decomposition_threshold < 1, "decomposition_threshold", "must be in (0, 1)")
         check(self.max_convex_hulls >= 1, "max_convex_hulls", "must be >= 1")
         check(self.decomposition_faces == 0 or self.decomposition_faces >= 100, "decomposition_faces", "must be 0 (off) or >= 100")
-        check(self.decomposition_effort in ("standard", "fast"), "decomposition_effort", "must be 'standard' or 'fast'")
+        check(self.decomposition_effort in DECOMPOSITION_EFFORTS, "decomposition_effort", f"must be one of {', '.join(DECOMPOSITION_EFFORTS)}")
         check(0 <= self.hull_tolerance <= 0.005, "hull_tolerance", "must be in [0, 0.005] m")
         check(0 <= self.collision_margin <= 0.02, "collision_margin", "must be in [0, 0.02] m")

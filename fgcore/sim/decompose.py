@@ -1,7 +1,8 @@
 """Convex decompositions of object meshes for pybullet, cached on disk by mesh hash.
 
 Moving bodies in Bullet collide as convex shapes, so a mug or bowl must be a set of convex parts
-(CoACD, Wei et al. 2022), never one hull (that would fill the cavity). A mesh that already is
+(CoACD, Wei et al. 2022; or pybullet's V-HACD, Mamou et al. 2016, the faster, coarser ``vhacd``
+effort), never one hull (that would fill the cavity). A mesh that already is
 convex (its volume within 0.5 % of its hull's) is used as its own hull. The parts are written as
 one OBJ with one ``o`` group per part, which pybullet loads as a compound of convex hulls.
 Cache: ``<cache_dir>/decomp/<sha256 of vertices, faces and settings>.obj``.
@@ -9,8 +10,12 @@ Cache: ``<cache_dir>/decomp/<sha256 of vertices, faces and settings>.obj``.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import logging
+import os
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,12 +25,14 @@ from scipy.spatial import ConvexHull, QhullError
 from fgcore.artifacts import atomic_path
 from fgcore.errors import FuncGraspError
 from fgcore.lazy import lazy
+from fgcore.sim.config import DECOMPOSITION_EFFORTS
 from fgcore.sim.hand import cache_dir
 
 log = logging.getLogger(__name__)
 
 coacd = lazy("coacd")
 o3d = lazy("open3d")
+pybullet = lazy("pybullet")
 
 
 def mesh_hash(vertices: np.ndarray, faces: np.ndarray, *settings: object) -> str:
@@ -40,10 +47,21 @@ def mesh_hash(vertices: np.ndarray, faces: np.ndarray, *settings: object) -> str
 COACD_SETTINGS = dict(mcts_iterations=60, mcts_nodes=10, resolution=1000)
 """CoACD search settings (lighter than its defaults: ~1 min for a 2k-face mug instead of ~2)."""
 
-EFFORTS = {"standard": COACD_SETTINGS, "fast": dict(mcts_iterations=30, mcts_nodes=10, resolution=500, mcts_max_depth=2)}
-"""CoACD search settings by ``SimConfig.decomposition_effort``. ``fast`` halves the search (a
-completed 20k-face mug at 0.2 / 8 parts: 10.2 -> 4.6 s on 2 cores, a one-off probe of 17 Dec 2026),
-for the filter's meshes, which are new every target (docs/sim.md)."""
+VHACD_SETTINGS = dict(resolution=100_000, depth=6, concavity=0.001, maxNumVerticesPerCH=32)
+"""pybullet V-HACD settings of the ``vhacd`` effort: 100k voxels (about 2 mm on a mug), up to 6
+clipping stages (<= 64 parts), concavity 0.001, <= 32 vertices a part."""
+
+EFFORTS = {"standard": ("coacd", COACD_SETTINGS),
+           "fast": ("coacd", dict(mcts_iterations=30, mcts_nodes=10, resolution=500, mcts_max_depth=2)),
+           "vhacd": ("vhacd", VHACD_SETTINGS)}
+"""Decomposition engine and its settings by ``SimConfig.decomposition_effort``. ``fast`` halves
+CoACD's search (a completed 20k-face mug at 0.2 / 8 parts: 10.2 -> 4.6 s on 2 cores, a one-off
+probe of 17 Dec 2026), for the filter's meshes, which are new every target (docs/sim.md).
+``vhacd`` is pybullet's voxel-based V-HACD (one core, threshold and max_hulls unused, no decimation:
+it voxelises the mesh): on the default profile's completed mugs 1.0 s a mesh against the fast
+CoACD's 3.9 s (max 1.3 against 14.8 s), its verdicts a little further from a fine decomposition's
+(``benchmarks.filter_decomposition``, docs/sim.md)."""
+assert tuple(EFFORTS) == DECOMPOSITION_EFFORTS
 
 
 def decimated(mesh, max_faces: int):
@@ -69,12 +87,14 @@ def decimated(mesh, max_faces: int):
     return mesh
 
 
-def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, **coacd_settings) -> list[tuple[np.ndarray, np.ndarray]]:
+def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, *, engine: str = "coacd",
+                 **settings) -> list[tuple[np.ndarray, np.ndarray]]:
     """Convex parts [(vertices (V, 3), faces (F, 3)), ...] of a trimesh mesh (object frame, m).
 
     An open mesh is first repaired (``trimesh.repair.fill_holes`` on a copy); if it stays open,
-    CoACD's manifold pre-processing closes it (slower). ``coacd_settings`` override
-    ``COACD_SETTINGS``. Raises a one-line ``FuncGraspError`` on an empty or degenerate mesh.
+    CoACD's manifold pre-processing closes it (slower). ``engine``: ``coacd`` (``settings``
+    override ``COACD_SETTINGS``) or ``vhacd`` (``vhacd_parts`` with ``settings``; threshold, max_hulls
+    and seed unused). Raises a one-line ``FuncGraspError`` on an empty or degenerate mesh.
     """
     if mesh is None or len(mesh.faces) == 0 or len(mesh.vertices) < 4:
         raise FuncGraspError("object mesh: empty or fewer than 4 vertices, cannot decompose")
@@ -91,11 +111,14 @@ def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int =
     if mesh.is_watertight and hull.volume > 0 and abs(mesh.volume) >= 0.995 * hull.volume:
         return [(np.asarray(hull.vertices), np.asarray(hull.faces))]
 
-    coacd.set_log_level("error")
-    parts = coacd.run_coacd(
-        coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)),
-        threshold=threshold, max_convex_hull=max_hulls, seed=seed, **{**COACD_SETTINGS, **coacd_settings},
-    )
+    if engine == "vhacd":
+        parts = vhacd_parts(mesh, **settings)
+    else:
+        coacd.set_log_level("error")
+        parts = coacd.run_coacd(
+            coacd.Mesh(np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.int32)),
+            threshold=threshold, max_convex_hull=max_hulls, seed=seed, **{**COACD_SETTINGS, **settings},
+        )
     out = []
     for v, f in parts:
         part = trimesh.Trimesh(np.asarray(v), np.asarray(f), process=True)
@@ -104,6 +127,33 @@ def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int =
     if not out:
         raise FuncGraspError("object mesh: convex decomposition produced no parts")
     return out
+
+
+@contextlib.contextmanager
+def _stdout_to_devnull():
+    """File descriptor 1 goes to /dev/null inside the block (V-HACD prints its progress from C)."""
+    sys.stdout.flush()
+    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+def vhacd_parts(mesh, **settings) -> list[tuple[np.ndarray, np.ndarray]]:
+    """pybullet's V-HACD of a trimesh mesh (object frame, m) -> [(vertices (V, 3), faces (F, 3)), ...]
+    convex hulls, in V-HACD's order (``settings``: ``pybullet.vhacd`` keywords, e.g.
+    ``VHACD_SETTINGS``). Deterministic (no random search, one thread); works through OBJ files in a
+    temporary folder, V-HACD's console output silenced."""
+    with tempfile.TemporaryDirectory(prefix="fg_vhacd_") as tmp:
+        src, out, log_file = (os.path.join(tmp, n) for n in ("in.obj", "out.obj", "log.txt"))
+        mesh.export(src, file_type="obj")
+        with _stdout_to_devnull():
+            pybullet.vhacd(src, out, log_file, **settings)
+        return load_parts(out)  # V-HACD writes one ``o`` group of hull vertices and faces per part, as we do
 
 
 def digest_path(path: str | Path) -> Path:
@@ -172,11 +222,15 @@ def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int 
     """Path of the cached decomposition OBJ of ``mesh`` (computing it on a miss or when the cached
     file does not read as a decomposition, ``valid_parts_file``). ``faces`` > 0: CoACD runs on the
     mesh decimated to that many faces when that gives a clean mesh (``decimated``; then without
-    CoACD's manifold pre-processing), else on the mesh as it is; ``effort``: a key of ``EFFORTS``. Both are part of the cache key unless
-    at their defaults (so earlier caches stay valid)."""
+    CoACD's manifold pre-processing), else on the mesh as it is (V-HACD always on the mesh as it
+    is); ``effort``: a key of ``EFFORTS``. Both are part of the cache key unless at their defaults
+    (so earlier caches stay valid), V-HACD's settings too."""
     if effort not in EFFORTS:
         raise FuncGraspError(f"decomposition effort: expected one of {sorted(EFFORTS)}, got {effort!r}")
+    engine, settings = EFFORTS[effort]
     extra = () if (faces, effort) == (0, "standard") else (faces, effort)
+    if engine == "vhacd":
+        extra += tuple(sorted(settings.items()))
     key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed, *extra)
     path = cache_dir() / "decomp" / f"{key}.obj"
     cached = path.is_file()
@@ -184,10 +238,11 @@ def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int 
         log.warning("%s: corrupt cached decomposition, rebuilding it", path)
         cached = False
     if not cached:
-        log.info("convex decomposition of a %d-face mesh (cached at %s)", len(mesh.faces), path)
-        small = decimated(mesh, faces)
-        settings = dict(EFFORTS[effort], **({"preprocess_mode": "off"} if small is not mesh else {}))  # a clean decimation
-        write_parts_obj(convex_parts(small, threshold, max_hulls, seed, **settings), path)
+        log.info("convex decomposition (%s) of a %d-face mesh (cached at %s)", engine, len(mesh.faces), path)
+        small = decimated(mesh, faces) if engine == "coacd" else mesh
+        if small is not mesh:
+            settings = dict(settings, preprocess_mode="off")  # a clean decimation
+        write_parts_obj(convex_parts(small, threshold, max_hulls, seed, engine=engine, **settings), path)
     return path
 
 

@@ -46,6 +46,7 @@ from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets, check_mesh
 from fgcore.primitives.infer import primitive_centres
 from fgcore.sim import REASONS, GraspSimulator, object_spec, run_trials, start_free
+from fgcore.sim.config import DECOMPOSITION_EFFORTS
 from fgcore.transforms import apply, invert
 from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_grasps
 from fgcore.nsgf.surface import closest_fn, exit_fn
@@ -82,7 +83,8 @@ class TransferConfig:
     agree with a fine (0.05 / 32) decomposition of the same mesh 0.965 / 0.978 of the time
     instead of 0.942 / 0.944 (``benchmarks.filter_decomposition``, docs/sim.md)."""
     filter_decomposition_effort: str = "fast"
-    """CoACD search of the filter's decomposition (``standard`` | ``fast``, ``sim.decomposition_effort``)."""
+    """The filter's decomposition (``standard`` | ``fast`` CoACD search, or ``vhacd``: pybullet's V-HACD,
+    faster on new meshes and a little further from a fine decomposition; ``sim.decomposition_effort``)."""
     filter_open_start: bool = True
     """Filter trials start fully open (as ACRONYM's labels, our calibration and ``evaluate.open_start``
     do) rather than at the transferred width + margin (``false``: the pre-shaped protocol,
@@ -122,7 +124,8 @@ class TransferConfig:
         check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
         check(self.filter_max_hulls >= 1, "filter_max_hulls", "must be >= 1")
         check(self.filter_decomposition_faces == 0 or self.filter_decomposition_faces >= 100, "filter_decomposition_faces", "must be 0 (off) or >= 100")
-        check(self.filter_decomposition_effort in ("standard", "fast"), "filter_decomposition_effort", "must be 'standard' or 'fast'")
+        check(self.filter_decomposition_effort in DECOMPOSITION_EFFORTS, "filter_decomposition_effort",
+              f"must be one of {', '.join(DECOMPOSITION_EFFORTS)}")
         check(all(-180 < r < 180 and r != 0 for r in self.reseat_rolls_deg), "reseat_rolls_deg",
               "angles must be in (-180, 180) and non-zero")
 

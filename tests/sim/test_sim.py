@@ -254,6 +254,32 @@ def test_decimated_fast_decomposition_has_its_own_cache_entry_and_keeps_the_cavi
         from_dict(SimConfig, {"decomposition_effort": "quick"}, "sim")
 
 
+def test_vhacd_effort_keeps_the_cavity_is_deterministic_and_has_its_own_cache_entry(tmp_path, monkeypatch, capfd):
+    from fgcore.sim.decompose import decomposition, load_parts
+
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path))
+    tube = trimesh.creation.annulus(r_min=0.03, r_max=0.035, height=0.08, sections=256)
+    path = decomposition(tube, 0.2, 8, faces=400, effort="vhacd")
+    assert "V-HACD" not in capfd.readouterr().out  # its console output is silenced
+    assert path not in (decomposition(tube, 0.2, 8, faces=400, effort="fast"), decomposition(tube, 0.2, 8))
+    parts = load_parts(path)
+    assert len(parts) >= 3
+    vertices = np.concatenate([v for v, _ in parts])
+    radius = np.linalg.norm(vertices[:, :2], axis=1)
+    assert radius.min() > 0.03 - 0.003 and radius.max() < 0.035 + 0.003  # the wall, within ~1.5 voxels
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02], [0.02, 0.0, -0.03]])  # inside the tube's hole
+    assert not any(trimesh.Trimesh(v, f).convex_hull.contains(points).any() for v, f in parts)
+    again = tmp_path / "again"
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(again))
+    assert decomposition(tube, 0.2, 8, faces=400, effort="vhacd").read_bytes() == path.read_bytes()  # deterministic
+    from fgcore.config import from_dict
+    from fgcore.transfer.pipeline import TransferConfig
+
+    assert from_dict(SimConfig, {"decomposition_effort": "vhacd"}, "sim").decomposition_effort == "vhacd"
+    with pytest.raises(FuncGraspError, match="filter_decomposition_effort"):
+        from_dict(TransferConfig, {"filter_decomposition_effort": "vhacd2"}, "transfer")
+
+
 def test_a_carried_decomposition_seeds_another_machines_cache(tmp_path, monkeypatch):
     import fgcore.sim.decompose as dec
     from fgcore.sim.runner import decomposition_for
