@@ -278,7 +278,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   filter_decomposition_threshold: 0.15  # CoACD threshold of the completed mesh in the filter (coarser: a new mesh each target)
   filter_max_hulls: 12
   filter_decomposition_faces: 4000   # the completed mesh decimated to 4,000 faces before CoACD (0 = as it is)
-  filter_decomposition_effort: fast  # CoACD search of the filter: fast | standard (docs/sim.md: 2x faster, closer to a fine decomposition)
+  filter_decomposition_effort: fast  # the filter's decomposition: CoACD fast | standard, or vhacd (pybullet V-HACD: faster on new meshes, coarser; docs/sim.md)
   filter_open_start: true   # filter trials start fully open (as the labels and evaluate)
   fit: {iterations: 40, lr: 0.0001, points_per_iteration: 2000, lambda_reg: 0.1, width_weight: 1.0, rotation_weight: 1.0, rotation_loss: vector, balance_validity: true}   # paper: 40 iterations; class-balanced validity BCE (few survivors)
   targets: {n_surface: 0, radius: 0.005, contact_margin: 0.003}   # label only the transferred contacts (see docs/evaluation.md)
