@@ -35,15 +35,17 @@ itself). A proxy that calls ``import_module`` is the import statement run later:
 module, its import errors at the first use, ``sys.modules`` unchanged before then. A proxy
 pickles by name (``lazy(name)`` again on the other side, e.g. in a Ray task).
 
-Special case: ``matplotlib.pyplot`` is imported only after ``matplotlib.use("Agg")`` (the
+Special cases: ``matplotlib.pyplot`` is imported only after ``matplotlib.use("Agg")`` (the
 headless backend, which the plotting functions selected before importing pyplot and
-``fgcore.viz.plots`` selects at its top).
+``fgcore.viz.plots`` selects at its top); ``open3d`` is imported with a placeholder in place of
+``open3d.ml`` (Open3D-ML, which its ``__init__`` imports unconditionally and fgcore never uses: ~1 s).
 """
 
 from __future__ import annotations
 
 import atexit
 import importlib
+import sys
 import types
 
 _HEAVY = "heavy optional dependency"
@@ -104,7 +106,24 @@ def _agg_backend() -> None:
     importlib.import_module("matplotlib").use("Agg")
 
 
-_BEFORE = {"matplotlib.pyplot": _agg_backend}
+def _open3d_without_ml() -> None:
+    """open3d's ``__init__`` imports ``open3d.ml`` unconditionally: Open3D-ML's dataset classes,
+    which import scikit-learn (~1 s of open3d's 2.8-3.0 s import on this machine). fgcore uses
+    none of Open3D-ML, so a placeholder module stands in for it, unless it is already imported;
+    any attribute of the placeholder is an ImportError that says so."""
+    if "open3d.ml" in sys.modules or "open3d" in sys.modules:
+        return
+    placeholder = types.ModuleType("open3d.ml", "placeholder: fgcore.lazy skips Open3D-ML's import (unused by fgcore)")
+
+    def _missing(attr: str):
+        raise ImportError(f"open3d.ml.{attr}: Open3D-ML is not loaded in fgcore (fgcore.lazy puts a placeholder "
+                          "in its place to save ~1 s of open3d's import); import open3d.ml before fgcore uses open3d")
+
+    placeholder.__getattr__ = _missing
+    sys.modules["open3d.ml"] = placeholder
+
+
+_BEFORE = {"matplotlib.pyplot": _agg_backend, "open3d": _open3d_without_ml}
 """Called once before the module is imported (by its first attribute access)."""
 
 _MODULE = "__lazy_module__"  # the proxy's own key for the real module, once loaded

@@ -71,7 +71,7 @@ def test_lazy_imports_only_the_standard_library():
     tree = ast.parse((ROOT / "fgcore" / "lazy.py").read_text(encoding="utf-8"))
     mods = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     mods |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
-    assert mods <= {"__future__", "atexit", "importlib", "types"}, mods  # not even typing (~3 ms on `import fgcore`)
+    assert mods <= {"__future__", "atexit", "importlib", "sys", "types"}, mods  # not even typing (~3 ms on `import fgcore`)
 
 
 def test_unknown_name_is_an_error_naming_it():
@@ -145,6 +145,30 @@ plt = lazy("matplotlib.pyplot")
 assert "matplotlib.pyplot" not in sys.modules
 plt.figure
 assert "matplotlib.pyplot" in sys.modules and matplotlib.get_backend().lower() == "agg", matplotlib.get_backend()
+""")
+
+
+def test_open3d_loads_without_open3d_ml():
+    """The placeholder keeps Open3D-ML (and the scikit-learn it imports) out; what fgcore uses of
+    open3d works, and the placeholder answers any use with an ImportError naming it."""
+    _run("""
+import sys
+import numpy as np
+from fgcore.lazy import lazy
+o3d = lazy("open3d")
+box = o3d.geometry.TriangleMesh.create_box(0.1, 0.1, 0.1)
+assert len(box.simplify_quadric_decimation(8).triangles) <= 8
+scene = o3d.t.geometry.RaycastingScene()
+scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(box))
+rays = o3d.core.Tensor(np.array([[0.05, 0.05, 1.0, 0.0, 0.0, -1.0]], np.float32))
+assert abs(scene.cast_rays(rays)["t_hit"].numpy()[0] - 0.9) < 1e-5
+assert "sklearn" not in sys.modules and "open3d.ml" in sys.modules
+try:
+    sys.modules["open3d.ml"].datasets
+except ImportError as exc:
+    assert "placeholder" in str(exc)
+else:
+    raise AssertionError("the placeholder gave an attribute")
 """)
 
 
