@@ -110,14 +110,15 @@ def _open3d_without_ml() -> None:
     """open3d's ``__init__`` imports ``open3d.ml`` unconditionally: Open3D-ML's dataset classes,
     which import scikit-learn (~1 s of open3d's 2.8-3.0 s import on this machine). fgcore uses
     none of Open3D-ML, so a placeholder module stands in for it, unless it is already imported;
-    any attribute of the placeholder is an ImportError that says so."""
+    any attribute of the placeholder is an AttributeError that says so (an AttributeError, as
+    for any module lacking a name: torch._dynamo reads ``__file__`` of every module loaded)."""
     if "open3d.ml" in sys.modules or "open3d" in sys.modules:
         return
     placeholder = types.ModuleType("open3d.ml", "placeholder: fgcore.lazy skips Open3D-ML's import (unused by fgcore)")
 
     def _missing(attr: str):
-        raise ImportError(f"open3d.ml.{attr}: Open3D-ML is not loaded in fgcore (fgcore.lazy puts a placeholder "
-                          "in its place to save ~1 s of open3d's import); import open3d.ml before fgcore uses open3d")
+        raise AttributeError(f"open3d.ml.{attr}: Open3D-ML is not loaded in fgcore (fgcore.lazy puts a placeholder "
+                             "in its place to save ~1 s of open3d's import); import open3d.ml before fgcore uses open3d")
 
     placeholder.__getattr__ = _missing
     sys.modules["open3d.ml"] = placeholder

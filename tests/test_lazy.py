@@ -163,12 +163,15 @@ scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(box))
 rays = o3d.core.Tensor(np.array([[0.05, 0.05, 1.0, 0.0, 0.0, -1.0]], np.float32))
 assert abs(scene.cast_rays(rays)["t_hit"].numpy()[0] - 0.9) < 1e-5
 assert "sklearn" not in sys.modules and "open3d.ml" in sys.modules
+assert getattr(sys.modules["open3d.ml"], "__file__", None) is None  # a module without it, as torch._dynamo reads it
 try:
     sys.modules["open3d.ml"].datasets
-except ImportError as exc:
+except AttributeError as exc:
     assert "placeholder" in str(exc)
 else:
     raise AssertionError("the placeholder gave an attribute")
+import torch
+torch.optim.Adam(torch.nn.Linear(2, 2).parameters())  # imports torch._dynamo, which walks sys.modules
 """)
 
 
