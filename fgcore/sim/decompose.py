@@ -153,6 +153,8 @@ def vhacd_parts(mesh, **settings) -> list[tuple[np.ndarray, np.ndarray]]:
         mesh.export(src, file_type="obj")
         with _stdout_to_devnull():
             pybullet.vhacd(src, out, log_file, **settings)
+        if not os.path.isfile(out):
+            raise FuncGraspError("object mesh: V-HACD wrote no decomposition")
         return load_parts(out)  # V-HACD writes one ``o`` group of hull vertices and faces per part, as we do
 
 
