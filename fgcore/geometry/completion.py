@@ -71,16 +71,13 @@ class CompletionNet(nn.Module):
         self.channels, self.features, self.out_resolution = channels, features, int(out_resolution)
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        # oneDNN's 3D convolutions run ~2x faster on channels-last activations on a CPU (forward and
-        # backward; benchmarks/results/completion_layout.json); the outputs go back to the default layout.
-        x = x.contiguous(memory_format=torch.channels_last_3d)
         a = self.e1(x)
         b = self.e2(a)
         c = self.e3(b)
         b2 = self.d2(torch.cat([self.u2(c), b], 1))
         a2 = self.d1(torch.cat([self.u1(b2), a], 1))
         feat = self.d0(torch.cat([self.u0(a2), x], 1))
-        return self.out(feat).contiguous(), feat.contiguous()
+        return self.out(feat), feat
 
     def decode(self, feat: torch.Tensor, points: torch.Tensor) -> torch.Tensor:
         """(B, C, R, R, R) features, (B, N, 3) normalised points (x, y, z in the cube) -> (B, N) logits."""

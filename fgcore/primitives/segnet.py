@@ -58,12 +58,10 @@ def knn(x: torch.Tensor, k: int) -> torch.Tensor:
     """(B, N, 3) -> (B, N, k) int64 indices of each point's k nearest points (itself included).
 
     A k-d tree per cloud (scipy): the graph needs no gradient, and a dense N x N distance matrix
-    with ``topk`` costs ~100x more on a CPU. The queries run on torch's threads (the result does
-    not depend on how many).
+    with ``topk`` costs ~100x more on a CPU.
     """
     pts = x.detach().cpu().numpy()
-    workers = torch.get_num_threads()
-    idx = np.stack([cKDTree(p).query(p, k=k, workers=workers)[1].reshape(len(p), k) for p in pts])
+    idx = np.stack([cKDTree(p).query(p, k=k)[1].reshape(len(p), k) for p in pts])
     return torch.from_numpy(idx.astype(np.int64))
 
 

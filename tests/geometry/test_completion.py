@@ -38,35 +38,6 @@ def test_network_shapes_and_feature_channels():
     assert prob.shape == (24, 24, 24) and f.shape == (16, 16, 16, 16) and np.all((prob >= 0) & (prob <= 1))
 
 
-def _reference_forward(net: comp.CompletionNet, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """CompletionNet.forward written out on default-layout activations (the pre-channels-last code)."""
-    a = net.e1(x)
-    b = net.e2(a)
-    c = net.e3(b)
-    b2 = net.d2(torch.cat([net.u2(c), b], 1))
-    a2 = net.d1(torch.cat([net.u1(b2), a], 1))
-    feat = net.d0(torch.cat([net.u0(a2), x], 1))
-    return net.out(feat), feat
-
-
-def test_channels_last_forward_and_gradients_match_the_default_layout():
-    torch.manual_seed(0)
-    net = comp.CompletionNet(8, out_resolution=24)
-    x = torch.randn(3, 2, 16, 16, 16)
-    logits, feat = net(x)
-    assert logits.is_contiguous() and feat.is_contiguous()  # callers see the default layout
-    ref_logits, ref_feat = _reference_forward(net, x)
-    assert torch.allclose(logits, ref_logits, atol=1e-5) and torch.allclose(feat, ref_feat, atol=1e-5)
-    q = torch.rand(3, 50, 3) - 0.5
-    grads = []
-    for fwd in (net, lambda v: _reference_forward(net, v)):
-        net.zero_grad()
-        lo, f = fwd(x)
-        (lo.square().mean() + net.decode(f, q).mean()).backward()
-        grads.append(torch.cat([p.grad.flatten() for p in net.parameters()]))
-    assert torch.allclose(grads[0], grads[1], rtol=1e-4, atol=1e-6)
-
-
 def test_object_points_labels_are_exact_and_near_the_surface():
     # known answer: a sphere of radius 0.04 m; labels agree with |p| < r away from the facets
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.04)

@@ -28,19 +28,6 @@ def test_knn_matches_brute_force():
     np.testing.assert_array_equal(np.sort(idx.numpy(), -1), np.sort(ref.numpy(), -1))
 
 
-def test_knn_does_not_depend_on_the_thread_count():
-    x = torch.rand(3, 2000, 3, generator=torch.Generator().manual_seed(1))
-    before = torch.get_num_threads()
-    try:
-        torch.set_num_threads(1)
-        one = knn(x, 16)
-        torch.set_num_threads(2)
-        two = knn(x, 16)
-    finally:
-        torch.set_num_threads(before)
-    assert torch.equal(one, two)
-
-
 def test_normalise_cloud_unit_diagonal():
     pts = np.random.default_rng(0).uniform([1, 2, 3], [1.1, 2.3, 3.2], size=(500, 3))
     x, centre, s = normalise_cloud(pts)
