@@ -153,8 +153,9 @@ def _bar_chart(summary: dict, categories: tuple[str, ...], path: Path) -> None:
     for i, (m, mode) in enumerate(keys):
         cats = summary[m][mode]
         omni = [cats[c]["omni"]["value"] if c in cats else np.nan for c in categories]
-        lo = [cats[c]["omni"]["value"] - cats[c]["omni"]["lo"] if c in cats else 0 for c in categories]
-        hi = [cats[c]["omni"]["hi"] - cats[c]["omni"]["value"] if c in cats else 0 for c in categories]
+        # error-bar lengths; never below 0 (matplotlib refuses them), whatever rounding the interval had
+        lo = [max(0.0, cats[c]["omni"]["value"] - cats[c]["omni"]["lo"]) if c in cats else 0 for c in categories]
+        hi = [max(0.0, cats[c]["omni"]["hi"] - cats[c]["omni"]["value"]) if c in cats else 0 for c in categories]
         best = [cats[c]["best"]["value"] if c in cats else np.nan for c in categories]
         n = [cats[c]["grasps_per_object"] if c in cats else np.nan for c in categories]
         axes[0].bar(x + i * width, omni, width, yerr=[lo, hi], label=f"{m} ({mode})", capsize=2)

@@ -25,7 +25,11 @@ def wilson(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return max(0.0, centre - half), min(1.0, centre + half)
+    # The bounds at p = 0 and p = 1 are 0 and 1 exactly; computed, they miss by an ulp (0/3 gave
+    # lo 5.6e-17, 10/10 hi 0.9999999999999999), which put the rate outside its own interval.
+    lo = 0.0 if successes <= 0 else max(0.0, centre - half)
+    hi = 1.0 if successes >= n else min(1.0, centre + half)
+    return lo, hi
 
 
 @dataclass(frozen=True)

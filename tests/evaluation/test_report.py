@@ -57,3 +57,18 @@ def test_report_says_whether_the_average_intervals_are_apart():
     ours = [r for r in recs if r["method"] == "funcgrasp"]
     same = summarize(table(ours + [r | {"method": "antipodal_cloud"} for r in ours]), ("mug", "bowl"))  # identical verdicts
     assert "intervals overlap" in markdown_table(same, "executed", ("mug", "bowl"), "t")
+
+
+def test_success_chart_draws_a_rate_of_one_from_a_single_object(tmp_path):
+    """One scored object with every grasp held (the tiny profile's evaluate): the rate sits on its
+    interval's bound; the chart's error bars must stay >= 0 even if the bound were an ulp inside."""
+    from fgcore.evaluation.run import _bar_chart
+
+    recs = rows("funcgrasp", "v1", [True] * 10, 40) + rows("antipodal_cloud", "v1", [False] * 3, 3)
+    summary = summarize(table(recs), ("mug",))
+    mug = summary["funcgrasp"]["executed"]["mug"]["omni"]
+    assert mug["value"] == 1.0 and mug["hi"] == 1.0
+    assert summary["antipodal_cloud"]["executed"]["mug"]["omni"]["lo"] == 0.0
+    mug["hi"] = 0.9999999999999999  # as the Wilson bound came out before it was made exact
+    _bar_chart(summary, ("mug",), tmp_path / "success.png")
+    assert (tmp_path / "success.png").stat().st_size > 0

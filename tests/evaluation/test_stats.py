@@ -17,6 +17,14 @@ def test_wilson_known_values():
     assert wilson(0, 0) == (0.0, 1.0)
 
 
+def test_wilson_bounds_are_exact_at_zero_and_all_successes():
+    for n in range(1, 200):
+        assert wilson(n, n)[1] == 1.0 and wilson(0, n)[0] == 0.0
+        lo, hi = wilson(n, n)
+        assert lo <= 1.0 <= hi  # the rate lies inside its own interval
+        assert 0.0 < wilson(1, n + 1)[0] and wilson(n, n + 1)[1] < 1.0
+
+
 def test_wilson_narrows_with_n():
     widths = [np.subtract(*wilson(k // 2, k)[::-1]) for k in (10, 100, 1000)]
     assert widths[0] > widths[1] > widths[2]
