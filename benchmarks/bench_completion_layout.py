@@ -5,8 +5,8 @@ Run: ``python -m benchmarks.bench_completion_layout [--repeats 5] [--steps 20]``
 the default profile's sizes from ``params.yaml``: batch, resolution, channels, decoder points;
 forward, both losses' inputs, backward, Adam), on a TSDF-like input (values +-1, an observed
 flag), at ``base.threads`` threads: ``CompletionNet.forward`` as shipped (default layout) against
-the same layers on an input converted to ``torch.channels_last_3d`` (oneDNN's channels-last 3D
-convolution kernels; ``_channels_last_forward``). Alternating repeats, median seconds per step of
+the same forward on an input converted to ``torch.channels_last_3d`` (every convolution then runs
+on oneDNN's channels-last 3D kernels and its output stays channels-last). Alternating repeats, median seconds per step of
 each. The stage's own loop (batch assembly, losses, metrics) gains less than the step alone, and
 the change moved the trained weights in the last bits and with them Table I and the predict demo
 (docs/geometry.md, 18 Dec 2026), so the model keeps the default layout.
@@ -26,18 +26,6 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _channels_last_forward(net, x: torch.Tensor):
-    """``CompletionNet.forward`` on channels-last activations, outputs back in the default layout."""
-    x = x.contiguous(memory_format=torch.channels_last_3d)
-    a = net.e1(x)
-    b = net.e2(a)
-    c = net.e3(b)
-    b2 = net.d2(torch.cat([net.u2(c), b], 1))
-    a2 = net.d1(torch.cat([net.u1(b2), a], 1))
-    feat = net.d0(torch.cat([net.u0(a2), x], 1))
-    return net.out(feat).contiguous(), feat.contiguous()
-
-
 def make_step(cfg: dict, channels_last: bool):
     """A closure running one training step of a fresh seeded network (default-profile sizes)."""
     from fgcore.geometry.completion import CompletionNet
@@ -52,7 +40,7 @@ def make_step(cfg: dict, channels_last: bool):
     y = (torch.rand(b, 1, r, r, r, generator=g) > 0.9).float()
     q = torch.rand(b, cfg["query_points"], 3, generator=g) - 0.5
     lab = (torch.rand(b, cfg["query_points"], generator=g) > 0.8).float()
-    fwd = (lambda v: _channels_last_forward(net, v)) if channels_last else net
+    fwd = (lambda v: net(v.contiguous(memory_format=torch.channels_last_3d))) if channels_last else net
 
     def step():
         logits, feat = fwd(x)

@@ -150,7 +150,7 @@ assert "matplotlib.pyplot" in sys.modules and matplotlib.get_backend().lower() =
 
 def test_open3d_loads_without_open3d_ml():
     """The placeholder keeps Open3D-ML (and the scikit-learn it imports) out; what fgcore uses of
-    open3d works, and the placeholder answers any use with an ImportError naming it."""
+    open3d works, and the placeholder answers any use with an AttributeError naming it."""
     _run("""
 import sys
 import numpy as np
