@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -18,7 +19,11 @@ def test_stage_name_is_the_dvc_stage_name():
 def test_record_has_wall_cpu_memory_and_the_exit_code(tmp_path):
     with pytest.raises(SystemExit):
         with StageProfile(["transfer", "--category", "bowl"], tmp_path, sample=False):
-            sum(i * i for i in range(200_000))
+            # work for >= 50 ms of CPU: os.times() counts in clock ticks (10 ms), and a fixed loop
+            # finished within one tick on a fast machine (cpu 0.0 in 8 ms of wall, 18 Dec 2026)
+            start = time.process_time()
+            while time.process_time() - start < 0.05:
+                sum(i * i for i in range(10_000))
             raise SystemExit(3)
     rec = json.loads((tmp_path / "transfer@bowl.json").read_text())
     assert rec["stage"] == "transfer@bowl" and rec["exit_code"] == 3 and rec["sampler"] is None
