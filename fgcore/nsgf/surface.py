@@ -21,15 +21,33 @@ def _scene(mesh: trimesh.Trimesh):
 
 
 def exit_fn(mesh: trimesh.Trimesh):
-    """A callable ((K, 3) origins, (K, 3) unit directions) -> (K,) distance to the first surface
-    hit (inf when none): from a point just inside a closed mesh, where the ray leaves the solid."""
+    """A callable ((K, 3) origins, (K, 3) unit directions[, (K,) near]) -> (K,) distance along
+    each ray to where it leaves the solid (inf when it does not): from a point just inside a
+    closed mesh, the first surface hit; with ``near`` (m), the exit (a hit whose outward face
+    normal points along the ray) nearest ``near`` among all of the ray's exits, so a ray from
+    one side of a hollow body can end at its far side instead of at the near wall's inner face."""
     scene = _scene(mesh)
+    normals = np.asarray(mesh.face_normals, dtype=np.float64)
 
-    def query(origins: np.ndarray, dirs: np.ndarray) -> np.ndarray:
+    def query(origins: np.ndarray, dirs: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
         rays = np.concatenate([np.asarray(origins, np.float32).reshape(-1, 3), np.asarray(dirs, np.float32).reshape(-1, 3)], axis=1)
         if len(rays) == 0:
             return np.zeros(0)
-        return scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+        if near is None:
+            return scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+        hits = scene.list_intersections(o3d.core.Tensor(rays))
+        ray = hits["ray_ids"].numpy().astype(np.int64)
+        t = hits["t_hit"].numpy().astype(np.float64)
+        leaves = np.sum(normals[hits["primitive_ids"].numpy().astype(np.int64)] * rays[ray, 3:], axis=1) > 0
+        ray, t = ray[leaves], t[leaves]
+        out = np.full(len(rays), np.inf)
+        if len(ray):
+            gap = np.abs(t - np.asarray(near, np.float64).reshape(-1)[ray])
+            order = np.lexsort((t, gap, ray))  # per ray: nearest to ``near`` first (ties: the shorter)
+            first = np.ones(len(order), dtype=bool)
+            first[1:] = ray[order][1:] != ray[order][:-1]
+            out[ray[order][first]] = t[order][first]
+        return out
 
     return query
 

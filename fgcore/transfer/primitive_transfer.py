@@ -106,11 +106,13 @@ def transfer_grasps(
         surface (a correspondence that lands in free space).
     min_normal_gap : keep the source baseline when |n_right - n_left| is below this (parallel
         normals give no antipodal direction).
-    exit_fn : callable (origins, dirs) -> distances to the first surface hit (e.g.
+    exit_fn : callable (origins, dirs, near) -> distances to the exit nearest ``near`` (e.g.
         ``fgcore.nsgf.surface.exit_fn(mesh)``). With it the grasp is anchored at the target
         point closest to the moved left contact and its width is where a ray from there along the
-        new baseline leaves the solid (right for a wall that the target's shape made thicker or
-        thinner); without it the width is the gap between the two projected contacts.
+        new baseline leaves the solid, at the exit nearest the projected right contact (right for
+        a wall that the target's shape made thicker or thinner, and a grasp around a hollow body
+        stays around it instead of pinching the near wall); without it the width is the gap
+        between the two projected contacts.
 
     Returns
     -------
@@ -147,7 +149,8 @@ def transfer_grasps(
     if exit_fn is not None:
         eps = 5e-4
         left = q[:, 0]
-        width = exit_fn(left + eps * b_new, b_new) + eps
+        reach = np.sum((q[:, 1] - left) * b_new, axis=1)  # the projected right contact along b_new
+        width = exit_fn(left + eps * b_new, b_new, reach - eps) + eps
         fits = np.isfinite(width) & (width <= gripper.MAX_WIDTH)
     else:
         centre = moved.mean(axis=1)

@@ -31,3 +31,16 @@ def test_a_thin_wall_counts_both_faces_alike_and_the_larger_angle_wins():
     slanted = np.array([[[0.046, 0.0, 0.002], [0.05, 0.0, -0.002]]])
     assert abs(contact_angles(closest, slanted)[0] - 45.0) < 1e-3
     assert contact_angles(closest, np.zeros((0, 2, 3))).shape == (0,)
+
+
+def test_exit_fn_picks_the_exit_nearest_near():
+    """From inside a tube's wall along a diameter: exits at the wall's inner face (4 mm) and the far
+    side's outer face (64 mm); ``near`` picks between them, entries never count, None = the first hit."""
+    from fgcore.nsgf.surface import exit_fn
+
+    tube = trimesh.creation.annulus(r_min=0.028, r_max=0.032, height=0.1, sections=256)
+    f = exit_fn(tube)
+    o, d = np.array([[-0.0315, 0.0, 0.0]] * 3), np.array([[1.0, 0.0, 0.0]] * 3)
+    np.testing.assert_allclose(f(o, d), 0.0035, atol=2e-4)
+    np.testing.assert_allclose(f(o, d, np.array([0.0, 0.06, 0.0605])), [0.0035, 0.0635, 0.0635], atol=2e-4)  # 0.0595 (an entry) never
+    assert np.isinf(f(np.array([[0.0, 0.0, 0.2]]), np.array([[1.0, 0.0, 0.0]]), np.array([0.01])))[0]

@@ -92,3 +92,26 @@ def test_width_from_the_exit_ray_follows_a_thicker_target():
     np.testing.assert_allclose(res.width, 0.06, atol=1e-3)  # the full diameter of the target
     c = gripper.contacts(res.T, res.width)
     np.testing.assert_allclose(np.linalg.norm(c[..., :2], axis=-1), 0.03, atol=1e-3)
+
+
+def test_a_grasp_around_a_hollow_tube_stays_around_it():
+    """Both contacts on the outside of a thin-walled tube (a mug's body): the moved width is the
+    target's outer diameter at the exit nearest the moved right contact, not the 4 mm wall the
+    ray from the left contact leaves first (that turned grasps around a body into wall pinches)."""
+    from fgcore.nsgf.surface import exit_fn
+
+    def tube(r):
+        return trimesh.creation.annulus(r_min=r - 0.004, r_max=r, height=0.1, sections=128)
+
+    T, w = side_grasps(0.03)
+    tgt = tube(0.025)
+    res = transfer_grasps(T, w, ring_centres(0.03), ring_centres(0.025), closest_fn(tgt), exit_fn=exit_fn(tgt))
+    assert len(res.T) == len(T)
+    np.testing.assert_allclose(res.width, 0.05, atol=1e-3)
+    c = gripper.contacts(res.T, res.width)
+    np.testing.assert_allclose(np.linalg.norm(c[..., :2], axis=-1), 0.025, atol=1e-3)  # both on the outer face
+    # a pinch of the same wall stays a pinch: its right contact is on the inner face
+    left = np.array([[-0.03, 0.0, 0.0]])
+    Tp = gripper.grasp_pose(left, np.array([[0.0, 0.0, -1.0]]), np.array([[1.0, 0.0, 0.0]]), np.array([0.004]))
+    pinch = transfer_grasps(Tp, np.array([0.004]), ring_centres(0.03), ring_centres(0.025), closest_fn(tgt), exit_fn=exit_fn(tgt))
+    np.testing.assert_allclose(pinch.width, 0.004, atol=5e-4)
