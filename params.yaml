@@ -273,6 +273,9 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   pre_fit: true             # false = ablation A2 (fine-tune from scratch)
   width_from_completion: true   # false = ablation A1 (coarse width)
   verify_top: 10            # the 10 best-ranked grasps simulated on the completed mesh; those that hold go first (0 = rank by confidence only)
+  verify_perturbations: 4   # each verified grasp also simulated under this many object-pose errors; those holding more go first (0 = off)
+  verify_translation: 0.005 # m, shift of each pose error
+  verify_rotation_deg: 5.0  # deg, turn of each pose error
   max_contact_shift: 0.02
   reseat_rolls_deg: []      # moved grasps whose hand starts in the object are retried rolled about their closing axis ([] = as moved, the paper; measured worse, docs/nsgf.md)
   filter_decomposition_threshold: 0.15  # CoACD threshold of the completed mesh in the filter (coarser: a new mesh each target)

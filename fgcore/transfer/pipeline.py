@@ -34,6 +34,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from fgcore import gripper
 from fgcore.config import check
@@ -94,6 +95,17 @@ class TransferConfig:
     decomposition and start); those that hold move to the front, in confidence order, so the best
     grasp is one the simulator accepts on the pipeline's own shape estimate (0 = off, the paper's
     ranking by confidence alone; needs ``sim_filter``)."""
+    verify_perturbations: int = 0
+    """Each verified grasp is also simulated under this many object-pose errors (``pose_errors``:
+    the object turned by ``verify_rotation_deg`` about a random axis through its origin and shifted
+    by ``verify_translation`` in a random direction); among the grasps that hold at the estimated
+    pose, those that hold under more of the errors go first (0 = the estimated pose only)."""
+    verify_translation: float = 0.005
+    """m, the shift of each ``verify_perturbations`` pose error (the pose net's test translation
+    error: median 0.1-0.5 cm)."""
+    verify_rotation_deg: float = 5.0
+    """deg, the turn of each ``verify_perturbations`` pose error (the pose net's test rotation error:
+    median 1.4-7.2 deg)."""
     max_contact_shift: float = 0.02
     """Drop a transferred grasp whose moved contact lies farther than this from the target surface (m)."""
     reseat_rolls_deg: tuple[float, ...] = ()
@@ -121,6 +133,9 @@ class TransferConfig:
         check(self.primitive_points >= 16, "primitive_points", "must be >= 16")
         check(self.max_contact_shift > 0, "max_contact_shift", "must be > 0")
         check(self.verify_top >= 0, "verify_top", "must be >= 0")
+        check(self.verify_perturbations >= 0, "verify_perturbations", "must be >= 0")
+        check(self.verify_translation >= 0, "verify_translation", "must be >= 0")
+        check(0 <= self.verify_rotation_deg < 180, "verify_rotation_deg", "must be in [0, 180)")
         check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
         check(self.filter_max_hulls >= 1, "filter_max_hulls", "must be >= 1")
         check(self.filter_decomposition_faces == 0 or self.filter_decomposition_faces >= 100, "filter_decomposition_faces", "must be 0 (off) or >= 100")
@@ -192,15 +207,40 @@ def observed_in(view, T_cam_obj: np.ndarray) -> np.ndarray:
     return apply(invert(np.asarray(T_cam_obj, np.float64)), view.partial_cloud().astype(np.float64))
 
 
-def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False):
+def pose_errors(n: int, translation: float, rotation_deg: float, rng: np.random.Generator) -> np.ndarray:
+    """(n, 4, 4) rigid motions of an object frame, each a turn by exactly ``rotation_deg`` about a
+    random axis through the origin, then a shift by exactly ``translation`` (m) in a random
+    direction: the estimated pose's errors a grasp (T_obj_gripper, left-multiplied) should survive."""
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    shift = rng.normal(size=(n, 3))
+    shift /= np.linalg.norm(shift, axis=1, keepdims=True)
+    D = np.tile(np.eye(4), (n, 1, 1))
+    D[:, :3, :3] = Rotation.from_rotvec(axes * np.radians(rotation_deg)).as_matrix()
+    D[:, :3, 3] = translation * shift
+    return D
+
+
+def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False, rng: np.random.Generator | None = None):
     """Simulate the ``cfg.verify_top`` best-ranked grasps on the completed ``mesh`` and move the
-    ones that hold to the front (each group keeps its confidence order) -> (table, how many held)."""
+    ones that hold to the front -> (table, how many held, how many held under every pose error).
+
+    With ``cfg.verify_perturbations`` P > 0 (and an ``rng`` for the errors, ``pose_errors``) each
+    is also simulated with the object moved by P pose errors; the order is then: held at the
+    estimate first, and within each group more errors held first; ties keep confidence order.
+    """
     T, w = poses_and_widths(table)
     k = min(cfg.verify_top, len(T))
-    res = run_trials(mesh, T[:k], None if cfg.filter_open_start else w[:k], filter_config, runner, progress=progress)
-    held = np.array([r.success for r in res], dtype=bool)
-    order = np.concatenate([np.flatnonzero(held), np.flatnonzero(~held), np.arange(k, len(T))])
-    return take_ranked(table, order), int(held.sum())
+    n_err = cfg.verify_perturbations if rng is not None else 0
+    errors = pose_errors(n_err, cfg.verify_translation, cfg.verify_rotation_deg, rng) if n_err else np.zeros((0, 4, 4))
+    T_all = np.concatenate([T[:k]] + [np.einsum("ij,njk->nik", e, T[:k]) for e in errors])
+    w_all = None if cfg.filter_open_start else np.tile(w[:k], n_err + 1)
+    res = run_trials(mesh, T_all, w_all, filter_config, runner, progress=progress)
+    held = np.array([r.success for r in res], dtype=bool).reshape(n_err + 1, k)
+    robust = held[1:].sum(axis=0)
+    order = np.lexsort((np.arange(k), -robust, ~held[0]))
+    order = np.concatenate([order, np.arange(k, len(T))])
+    return take_ranked(table, order), int(held[0].sum()), int(held.all(axis=0).sum())
 
 
 @dataclass
@@ -345,7 +385,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
 
     t = time.perf_counter()
     if cfg.verify_top and cfg.sim_filter and table.num_rows:
-        table, stats["n_verified_top"] = verify_top(table, mesh, cfg, filter_config, runner, progress)
+        table, stats["n_verified_top"], stats["n_verified_robust"] = verify_top(table, mesh, cfg, filter_config, runner, progress, rng)
     times["s_verify"] = time.perf_counter() - t
 
     fixed = None

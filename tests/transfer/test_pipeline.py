@@ -90,10 +90,45 @@ def test_verify_top_puts_grasps_that_hold_first():
     p = np.stack([x - 0.02, 0 * x, np.full(5, 0.05 - 0.025)], 1)
     T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (5, 1)), np.tile([1.0, 0, 0], (5, 1)), np.full(5, 0.04))
     table = make_grasps_table(T, np.full(5, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4, 3, 2, 1]), rank=np.arange(5))
-    out, held = verify_top(table, box, TransferConfig(verify_top=4), SimConfig(), SerialRunner())
-    assert held == 2
+    out, held, robust = verify_top(table, box, TransferConfig(verify_top=4), SimConfig(), SerialRunner())
+    assert held == 2 and robust == 2
     assert out.column("confidence").to_pylist() == [5.0, 3.0, 4.0, 2.0, 1.0]
     assert out.column("rank").to_pylist() == list(range(5)) and out.column("grasp_id").to_pylist() == list(range(5))
+
+
+def test_pose_errors_turn_and_shift_by_exactly_the_given_amounts():
+    from scipy.spatial.transform import Rotation
+
+    from fgcore.transfer.pipeline import pose_errors
+
+    D = pose_errors(16, 0.005, 5.0, np.random.default_rng(0))
+    assert D.shape == (16, 4, 4) and np.allclose(D[:, 3], [0, 0, 0, 1])
+    np.testing.assert_allclose(np.degrees(Rotation.from_matrix(D[:, :3, :3]).magnitude()), 5.0, atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(D[:, :3, 3], axis=1), 0.005, atol=1e-12)
+    assert np.array_equal(D, pose_errors(16, 0.005, 5.0, np.random.default_rng(0)))  # seeded
+
+
+def test_verify_top_with_pose_errors_puts_the_robust_grasp_first(monkeypatch):
+    """Two top grasps on a box that both hold at the estimated pose: one 1 cm from the box's edge,
+    one across its middle. Under the pose errors "1.5 cm towards the edge" and "1.5 cm away" the
+    edge grasp's fingers slide off the box in the first; the middle one holds in both, so it goes
+    first (without errors: confidence order)."""
+    import fgcore.transfer.pipeline as pipeline
+    from fgcore.grasps import make_grasps_table
+
+    box = trimesh.creation.box([0.04, 0.12, 0.04])
+    p = np.array([[-0.02, 0.05, 0.0], [-0.02, 0.0, 0.0]])
+    T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (2, 1)), np.tile([1.0, 0, 0], (2, 1)), np.full(2, 0.04))
+    table = make_grasps_table(T, np.full(2, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4.0]), rank=np.arange(2))
+    plain, held, robust = pipeline.verify_top(table, box, TransferConfig(verify_top=2), SimConfig(), SerialRunner(), rng=np.random.default_rng(0))
+    assert held == 2 and robust == 2 and plain.column("confidence").to_pylist() == [5.0, 4.0]
+    shifts = np.tile(np.eye(4), (2, 1, 1))
+    shifts[:, 1, 3] = [0.015, -0.015]
+    monkeypatch.setattr(pipeline, "pose_errors", lambda n, translation, rotation_deg, rng: shifts[:n])
+    cfg = TransferConfig(verify_top=2, verify_perturbations=2)
+    out, held, robust = pipeline.verify_top(table, box, cfg, SimConfig(), SerialRunner(), rng=np.random.default_rng(0))
+    assert held == 2 and robust == 1
+    assert out.column("confidence").to_pylist() == [4.0, 5.0]
 
 
 def test_reseat_rolls_a_side_grasp_of_a_long_wall_to_a_free_top_grasp():
