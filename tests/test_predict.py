@@ -406,6 +406,7 @@ def _run_three(scene, bundle: Path, params: Path, tmp_path: Path) -> dict:
     16-bit PNG without mask or pose; checks what holds for any bundle -> {run: (out, summary)}."""
     from fgcore import gripper
     from fgcore.artifacts import arrow_to_poses
+    from fgcore.config import load_params
     from fgcore.grasps import poses_and_widths, read_grasps
     from fgcore.views import View, write_views
     from fgcore.viz.scene import read_scene_counts
@@ -437,8 +438,14 @@ def _run_three(scene, bundle: Path, params: Path, tmp_path: Path) -> dict:
         np.testing.assert_allclose(T_cam, np.asarray(s["T_cam_obj_est"]) @ T_obj, atol=1e-6)
         assert t.column("rank").to_pylist() == list(range(t.num_rows))
         conf, nv = t.column("confidence").to_numpy(), int(s["stats"].get("n_verified_top", 0))
-        for part in (conf[:nv], conf[nv:]):  # verified-on-the-completed-mesh grasps first, each group by confidence
-            assert (np.diff(part) <= 1e-12).all()
+        tcfg = load_params(params).get("transfer", {})
+        k = min(int(tcfg.get("verify_top", 10)), t.num_rows)
+        assert (np.diff(conf[k:]) <= 1e-12).all()  # past the verified top k: confidence order
+        if 0 < k < t.num_rows:  # the verified block is the k most confident, reordered
+            assert conf[:k].min() >= conf[k:].max() - 1e-12
+        if not tcfg.get("verify_perturbations", 0):  # held on the completed mesh first, each group by confidence
+            for part in (conf[:nv], conf[nv:k]):
+                assert (np.diff(part) <= 1e-12).all()
         if t.num_rows:  # every grasp stays above the observed table (world z = 0)
             T_world = np.asarray(s["T_world_cam"]) @ T_cam
             pts = np.einsum("nij,kj->nki", T_world[:, :3, :3], gripper.box_surface_points(0.0, 0.01)) + T_world[:, None, :3, 3]

@@ -95,7 +95,7 @@ class TransferConfig:
     decomposition and start); those that hold move to the front, in confidence order, so the best
     grasp is one the simulator accepts on the pipeline's own shape estimate (0 = off, the paper's
     ranking by confidence alone; needs ``sim_filter``)."""
-    verify_perturbations: int = 0
+    verify_perturbations: int = 4
     """Each verified grasp is also simulated under this many object-pose errors (``pose_errors``:
     the object turned by ``verify_rotation_deg`` about a random axis through its origin and shifted
     by ``verify_translation`` in a random direction); among the grasps that hold at the estimated

@@ -120,7 +120,8 @@ def test_verify_top_with_pose_errors_puts_the_robust_grasp_first(monkeypatch):
     p = np.array([[-0.02, 0.05, 0.0], [-0.02, 0.0, 0.0]])
     T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (2, 1)), np.tile([1.0, 0, 0], (2, 1)), np.full(2, 0.04))
     table = make_grasps_table(T, np.full(2, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4.0]), rank=np.arange(2))
-    plain, held, robust = pipeline.verify_top(table, box, TransferConfig(verify_top=2), SimConfig(), SerialRunner(), rng=np.random.default_rng(0))
+    cfg0 = TransferConfig(verify_top=2, verify_perturbations=0)
+    plain, held, robust = pipeline.verify_top(table, box, cfg0, SimConfig(), SerialRunner(), rng=np.random.default_rng(0))
     assert held == 2 and robust == 2 and plain.column("confidence").to_pylist() == [5.0, 4.0]
     shifts = np.tile(np.eye(4), (2, 1, 1))
     shifts[:, 1, 3] = [0.015, -0.015]
