@@ -225,13 +225,15 @@ def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress
     """Simulate the ``cfg.verify_top`` best-ranked grasps on the completed ``mesh`` and move the
     ones that hold to the front -> (table, how many held, how many held under every pose error).
 
-    With ``cfg.verify_perturbations`` P > 0 (and an ``rng`` for the errors, ``pose_errors``) each
-    is also simulated with the object moved by P pose errors; the order is then: held at the
+    With ``cfg.verify_perturbations`` P > 0 (``rng`` draws the errors, ``pose_errors``) each is
+    also simulated with the object moved by P pose errors; the order is then: held at the
     estimate first, and within each group more errors held first; ties keep confidence order.
     """
     T, w = poses_and_widths(table)
     k = min(cfg.verify_top, len(T))
-    n_err = cfg.verify_perturbations if rng is not None else 0
+    n_err = cfg.verify_perturbations
+    if n_err and rng is None:
+        raise ValueError("verify_top: verify_perturbations > 0 needs an rng for the pose errors")
     errors = pose_errors(n_err, cfg.verify_translation, cfg.verify_rotation_deg, rng) if n_err else np.zeros((0, 4, 4))
     T_all = np.concatenate([T[:k]] + [np.einsum("ij,njk->nik", e, T[:k]) for e in errors])
     w_all = None if cfg.filter_open_start else np.tile(w[:k], n_err + 1)

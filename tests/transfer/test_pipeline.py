@@ -90,7 +90,9 @@ def test_verify_top_puts_grasps_that_hold_first():
     p = np.stack([x - 0.02, 0 * x, np.full(5, 0.05 - 0.025)], 1)
     T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (5, 1)), np.tile([1.0, 0, 0], (5, 1)), np.full(5, 0.04))
     table = make_grasps_table(T, np.full(5, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4, 3, 2, 1]), rank=np.arange(5))
-    out, held, robust = verify_top(table, box, TransferConfig(verify_top=4), SimConfig(), SerialRunner())
+    out, held, robust = verify_top(table, box, TransferConfig(verify_top=4, verify_perturbations=0), SimConfig(), SerialRunner())
+    with pytest.raises(ValueError, match="needs an rng"):
+        verify_top(table, box, TransferConfig(verify_top=4), SimConfig(), SerialRunner())
     assert held == 2 and robust == 2
     assert out.column("confidence").to_pylist() == [5.0, 3.0, 4.0, 2.0, 1.0]
     assert out.column("rank").to_pylist() == list(range(5)) and out.column("grasp_id").to_pylist() == list(range(5))
