@@ -14,6 +14,7 @@ categories:                 # the category registry (fgcore/categories.py; READM
     symmetric: false        # rotation about up ambiguous (pose loss by the up axis only)
     size: [0.08, 0.13]      # m, of size_measure
     size_measure: height    # height | diameter
+    width: []               # m, body diameter [min, max] of the generator (mug, bottle); [] = its own (mug 0.064-0.092)
     variants: taper_stretch # TransGrasp augmentation: taper_stretch (x9) | stretch (x5) | none
     shapenet_synset: "03797390"
     acronym_prefix: Mug
@@ -27,6 +28,7 @@ categories:                 # the category registry (fgcore/categories.py; READM
     symmetric: true
     size: [0.10, 0.25]
     size_measure: diameter
+    width: []               # the bowl generator takes none (its size is the diameter)
     variants: taper_stretch
     shapenet_synset: "02880940"
     acronym_prefix: Bowl
@@ -40,6 +42,7 @@ categories:                 # the category registry (fgcore/categories.py; READM
     symmetric: true
     size: [0.15, 0.35]
     size_measure: height
+    width: []               # [] = 0.045-0.078, at most 0.3 of the height
     variants: stretch
     shapenet_synset: "02876657"
     acronym_prefix: Bottle

@@ -62,6 +62,10 @@ class Category:
     ShapeNet and ``mesh_folder`` meshes scaled into it."""
     size_measure: str = "height"
     """``height`` (bbox z extent) or ``diameter`` (largest horizontal extent)."""
+    width: tuple[float, ...] = ()
+    """Body width range [min, max] (m) for a procedural generator that takes one (mug: body
+    diameter without the handle; bottle: body diameter, at most 0.45 of its height); empty = the
+    generator's own range (mug 6.4-9.2 cm, bottle 4.5-7.8 cm). Not used for meshes from files."""
     variants: str = "none"
     """TransGrasp augmentation: ``taper_stretch`` (x9: 4 tapers, 4 stretches), ``stretch`` (x5:
     4 stretches) or ``none``."""
@@ -79,6 +83,8 @@ class Category:
         _check(self.variants in VARIANT_FAMILIES, "variants", f"must be one of {', '.join(VARIANT_FAMILIES)}, got {self.variants!r}")
         _check(len(self.size) == 2 and 0 < self.size[0] <= self.size[1] <= 2.0, "size",
                f"must be [min, max] in metres with 0 < min <= max <= 2, got {list(self.size)}")
+        _check(len(self.width) in (0, 2) and (not self.width or 0 < self.width[0] <= self.width[1] <= 2.0), "width",
+               f"must be [] or [min, max] in metres with 0 < min <= max <= 2, got {list(self.width)}")
         _check(bool(self.generator or self.mesh_folder or self.shapenet_synset or self.acronym_prefix), "generator",
                "the category needs a mesh source: generator, mesh_folder, shapenet_synset or acronym_prefix")
 

@@ -58,7 +58,7 @@ class BaseShape:
 
 def procedural_shapes(base: BaseConfig, cfg: AugmentConfig, categories: tuple[str, ...]) -> Iterator[BaseShape]:
     """Generated base shapes of ``categories`` (the registry's ``generator``), seeded per
-    (category, index), sized in the registry's ``size``."""
+    (category, index), sized in the registry's ``size`` (and ``width``, for generators that take one)."""
     for category in categories:
         spec = base.category(category)
         if spec.generator not in procedural.BUILDERS:
@@ -66,8 +66,12 @@ def procedural_shapes(base: BaseConfig, cfg: AugmentConfig, categories: tuple[st
                               f"(known: {', '.join(procedural.BUILDERS)}); give the category a mesh_folder "
                               "or use augment.source shapenet / acronym")
         builder = procedural.BUILDERS[spec.generator]
+        if spec.width and not builder.takes_width:
+            raise ConfigError(f"categories.{category}.width: the {spec.generator} generator takes no body width "
+                              "(its size is the registry's size); leave width empty")
+        width = (tuple(spec.width),) if spec.width else ()
         for i in range(n_base_of(cfg, category, procedural=True)):
-            params = builder.sample(rng(base, STAGE, category, i), tuple(spec.size))
+            params = builder.sample(rng(base, STAGE, category, i), tuple(spec.size), *width)
             g = builder.build(params, builder.segments(cfg.segments))
             fixed = repair(g.mesh)
             yield BaseShape(f"{category}_{i:03d}", category, "procedural", fixed.mesh, g.keypoints, fixed.actions, fixed.rejection)

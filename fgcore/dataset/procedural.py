@@ -10,12 +10,12 @@ z; a mug handle is an elliptical tube swept along a planar path and unioned with
 exact manifold boolean; a rounded-square bottle is a revolved bottle whose cross-sections are
 warped radially into superellipses. Ranges (see ``docs/dataset.md``) follow real objects:
 
-- mug: 8-13 cm tall (``height_range``), body 6.4-9.2 cm across; straight, tapered or curved
+- mug: 8-13 cm tall (``height_range``), body 6.4-9.2 cm across (``width_range``); straight, tapered or curved
   body; wall 2.5-7 mm, bottom 4-14 mm, optional recessed base; round, D-shaped or squarish
   handle 4.5-7 cm high with a 1.4-2.8 cm finger hole, 6-12 mm thick and 8-18 mm wide.
 - bowl: 10-25 cm across (``diameter_range``), depth 0.28-0.5 of the diameter; hemispherical,
   conical or flat-bottomed; wall 3-9 mm; optional foot ring and rim lip.
-- bottle: 15-35 cm tall (``height_range``), body 4.5-7.8 cm across (the gripper opens 8 cm),
+- bottle: 15-35 cm tall (``height_range``), body 4.5-7.8 cm across (the gripper opens 8 cm; ``width_range``),
   round or rounded-square; round, conical or S-shaped shoulder; neck 2-3.8 cm wide and
   1.5-30% of the height long; a cap, optionally a bead below it.
 
@@ -38,6 +38,7 @@ from fgcore.dataset import shapes
 from fgcore.errors import FuncGraspError
 
 MUG_HEIGHT = (0.08, 0.13)
+MUG_WIDTH = (0.064, 0.092)
 BOWL_DIAMETER = (0.10, 0.25)
 BOTTLE_HEIGHT = (0.15, 0.35)
 
@@ -139,11 +140,16 @@ def _rim(shell) -> tuple[float, float]:
     return float(r), float(z)
 
 
-def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float] = MUG_HEIGHT) -> dict[str, Any]:
-    """Sample mug parameters (metres): body style, radii, thicknesses, handle style and size."""
+def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float] = MUG_HEIGHT,
+                      width_range: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Sample mug parameters (metres): body style, radii, thicknesses, handle style and size.
+
+    ``width_range``: (min, max) mean body diameter (m), None = ``MUG_WIDTH``; the same draws
+    as without it, so only the radius changes."""
     p: dict[str, Any] = {}
     p["height"] = H = _u(rng, *height_range)
-    p["radius"] = R = _u(rng, 0.032, 0.046)
+    lo, hi = MUG_WIDTH if width_range is None else width_range
+    p["radius"] = R = _u(rng, lo / 2, hi / 2)
     p["body"] = str(rng.choice(["straight", "tapered", "curved"]))
     q = _u(rng, 0.78, 0.9) if rng.random() < 0.5 else _u(rng, 1.1, 1.25)
     p["radius_bottom"], p["radius_top"] = 2 * R / (1 + q), 2 * R * q / (1 + q)
@@ -274,11 +280,19 @@ def bowl(rng: np.random.Generator, diameter_range: tuple[float, float] = BOWL_DI
 # -------------------------------------------------------------------------------------- bottle
 
 
-def sample_bottle_params(rng: np.random.Generator, height_range: tuple[float, float] = BOTTLE_HEIGHT) -> dict[str, Any]:
-    """Sample bottle parameters (metres): body section, shoulder, neck, cap."""
+def sample_bottle_params(rng: np.random.Generator, height_range: tuple[float, float] = BOTTLE_HEIGHT,
+                         width_range: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Sample bottle parameters (metres): body section, shoulder, neck, cap.
+
+    ``width_range``: (min, max) body diameter (m), at most 0.45 of the height; None = the
+    default 4.5-7.8 cm, at most 0.3 of the height (and 5.4 cm always allowed)."""
     p: dict[str, Any] = {}
     p["height"] = H = _u(rng, *height_range)
-    p["radius"] = Rb = _u(rng, 0.0225, min(0.039, max(0.027, 0.15 * H)))
+    if width_range is None:
+        p["radius"] = Rb = _u(rng, 0.0225, min(0.039, max(0.027, 0.15 * H)))
+    else:
+        lo, hi = width_range[0] / 2, width_range[1] / 2
+        p["radius"] = Rb = _u(rng, lo, max(lo, min(hi, 0.225 * H)))
     p["section"] = str(rng.choice(["round", "round", "rounded_square"]))
     p["square_exponent"] = _u(rng, 3.0, 5.0)
     p["shoulder"] = str(rng.choice(["round", "conical", "s_curve"]))
@@ -368,15 +382,17 @@ class Builder:
     segments_num: int = 1
     segments_den: int = 1
     """The body gets ``augment.segments * num // den`` facets around its axis."""
+    takes_width: bool = False
+    """``sample(rng, size_range, width_range)`` accepts a body width range (the registry's ``width``)."""
 
     def segments(self, base_segments: int) -> int:
         return base_segments * self.segments_num // self.segments_den
 
 
 BUILDERS: dict[str, Builder] = {
-    "mug": Builder(sample_mug_params, build_mug),
+    "mug": Builder(sample_mug_params, build_mug, takes_width=True),
     "bowl": Builder(sample_bowl_params, build_bowl, 4, 3),
-    "bottle": Builder(sample_bottle_params, build_bottle, 4, 3),
+    "bottle": Builder(sample_bottle_params, build_bottle, 4, 3, takes_width=True),
 }
 """Generator name -> its two-step builder (``fgcore.dataset.pipeline.procedural_shapes``)."""
 

@@ -15,7 +15,7 @@ import pytest
 from fgcore.config import BaseConfig, load_stage
 from fgcore.dataset.config import AugmentConfig
 from fgcore.dataset.objects import accepted, extents, keypoints, load_mesh, read_objects
-from fgcore.dataset.pipeline import run_augment
+from fgcore.dataset.pipeline import procedural_shapes, run_augment
 from fgcore.errors import ConfigError, FuncGraspError
 
 from .test_loaders import make_shapenet
@@ -170,6 +170,8 @@ def test_bad_file_stops_with_no_partial_output(tmp_path, generated):
      ("augment: {n_base: {mug: 0}}", r"augment.n_base.mug"),
      ("categories: {bowl: {size: [0.3, 0.1]}}", r"categories.bowl.size: must be \[min, max\]"),
      ("categories: {bowl: {up_axis: w}}", r"categories.bowl.up_axis: must be one of"),
+     ("categories: {mug: {width: [0.09, 0.05]}}", r"categories.mug.width: must be \[\] or \[min, max\]"),
+     ("categories: {mug: {width: [0.05]}}", r"categories.mug.width: must be \[\] or \[min, max\]"),
      ("categories: {Bowl: {}}", r"categories: category names must be lower-case identifiers"),
      ("base: {categories: [cup]}", r"base.categories: unknown category 'cup'")],
 )
@@ -178,6 +180,14 @@ def test_bad_params(tmp_path, section, match):
     p.write_text("base: {seed: 0}\n" + section + "\n")
     with pytest.raises(ConfigError, match=match):
         load_stage(p, "augment", AugmentConfig)
+
+
+def test_a_width_for_a_generator_without_one_is_an_error(tmp_path):
+    p = tmp_path / "params.yaml"
+    p.write_text("base: {seed: 0, categories: [bowl]}\ncategories: {bowl: {width: [0.1, 0.2]}}\naugment: {}\n")
+    base, cfg = load_stage(p, "augment", AugmentConfig)
+    with pytest.raises(ConfigError, match=r"^categories.bowl.width: the bowl generator takes no body width"):
+        next(procedural_shapes(base, cfg, ("bowl",)))
 
 
 def test_cli_bad_input_exit_code(tmp_path):

@@ -49,6 +49,24 @@ def test_size_range_argument():
     assert g.mesh.extents[2] == pytest.approx(0.1, abs=1e-3)  # rim fillets round to < 1 mm
 
 
+def test_width_range_sets_the_body_diameter_and_nothing_else():
+    """A mug or bottle sampled with a body width range: the body diameter lies in it (a
+    bottle's also within 0.45 of its height); every other parameter is the same draw."""
+    for i in range(6):
+        d, w = procedural.sample_mug_params(np.random.default_rng(i)), (0.045, 0.055)
+        n = procedural.sample_mug_params(np.random.default_rng(i), procedural.MUG_HEIGHT, w)
+        assert {k for k in d if d[k] != n[k]} <= {"radius", "radius_bottom", "radius_top"}
+        assert w[0] <= 2 * n["radius"] <= w[1]
+        g = procedural.build_mug(n)
+        assert g.mesh.is_watertight and g.mesh.extents[1] <= w[1] * 1.15 + 1e-6  # tapered or bulged bodies
+        b = procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35), (0.085, 0.108))
+        assert 0.085 - 1e-9 <= 2 * b["radius"] <= min(0.108, max(0.085, 0.45 * b["height"])) + 1e-9
+        assert procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35), (0.045, 0.078)) != \
+            procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35), (0.085, 0.108))
+    assert procedural.sample_mug_params(np.random.default_rng(0)) == \
+        procedural.sample_mug_params(np.random.default_rng(0), procedural.MUG_HEIGHT, procedural.MUG_WIDTH)
+
+
 def test_every_mug_has_a_handle_with_a_hole(generated):
     for g in generated["mug"]:
         m, kp = g.mesh, g.keypoints
