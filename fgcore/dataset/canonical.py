@@ -127,6 +127,17 @@ def cavity_depth(mesh: trimesh.Trimesh, axis: int, sign: float, n: int = 15) -> 
     return float(np.mean(np.abs(locs[:, axis] - start) - 0.01) / ext[axis]) if len(idx) else 0.0
 
 
+def flat_base(mesh: trimesh.Trimesh, axis: int, sign: float, tol: float = 0.003, min_cos: float = 0.95) -> float:
+    """How flat the object's bottom is if ``sign * axis`` (source frame) points up: the area of
+    the faces that face down (normal . -sign*axis > ``min_cos``) within ``tol`` (m) of the lowest
+    point along that axis, as a share of the bbox cross-section across it. A mug's or bowl's foot
+    gives 0.1-0.6 (``docs/dataset.md``), a side or a rim about 0-0.3."""
+    h = sign * mesh.triangles_center[:, axis]
+    down = sign * mesh.face_normals[:, axis] < -min_cos
+    ext = mesh.extents[[j for j in range(3) if j != axis]]
+    return float(mesh.area_faces[down & (h < h.min() + tol)].sum() / max(ext[0] * ext[1], 1e-12))
+
+
 def symmetry_axis(mesh: trimesh.Trimesh, n: int = 20000) -> tuple[int, np.ndarray]:
     """The source axis index (0, 1, 2) about which the mesh's silhouette is most rotationally
     uniform (median absolute deviation of the largest radius over 36 angular bins, relative to
@@ -147,13 +158,15 @@ def detect_up_axis(mesh: trimesh.Trimesh, open_top: bool) -> str:
     """The signed source axis (``"z"``, ``"-y"``, ...) that points up, found from the shape
     (registry ``up_axis: auto``).
 
-    ``open_top`` (the registry's): an open object (mug, bowl) opens upwards, on the side where
-    central rays travel deepest into it (``cavity_depth``); a closed one (bottle) stands on its
-    symmetry axis (``symmetry_axis``) with its narrow end (the neck: fewer surface points in the
-    top fifth) up. Measured on real meshes in docs/DESIGN.md ("Up axis from the shape").
+    ``open_top`` (the registry's): an open object (mug, bowl) opens upwards and stands on its
+    foot: up is the signed axis with the largest ``cavity_depth`` (central rays travel deep into
+    the opening) + ``flat_base`` (a flat bottom on the other side); the flat base keeps a nearly
+    full mug upright whose handle side lets rays travel further than its shallow top. A closed
+    one (bottle) stands on its symmetry axis (``symmetry_axis``) with its narrow end (the neck:
+    fewer surface points in the top fifth) up. Measured on real meshes in docs/dataset.md.
     """
     if open_top:
-        _, i, s = max((cavity_depth(mesh, i, s), i, s) for i in range(3) for s in (1.0, -1.0))
+        _, i, s = max((cavity_depth(mesh, i, s) + flat_base(mesh, i, s), i, s) for i in range(3) for s in (1.0, -1.0))
         return ("" if s > 0 else "-") + "xyz"[i]
     i, pts = symmetry_axis(mesh)
     h = pts[:, i]

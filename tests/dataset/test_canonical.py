@@ -87,3 +87,38 @@ def test_up_axis_found_from_the_shape():
                 turned = mesh.copy()
                 turned.apply_transform(R)
                 assert detect_up_axis(turned, open_top) == name, (category, seed, name)
+
+
+def _nearly_full_mug() -> trimesh.Trimesh:
+    """A mug full to 1.2 cm below its rim (z up) with a thin loop handle on -y: rays from the
+    handle side travel ~2.5 cm before meeting the body, further than into its shallow top."""
+    body = trimesh.creation.cylinder(radius=0.035, height=0.08, sections=64)
+    dent = trimesh.creation.cylinder(radius=0.03, height=0.024, sections=64)
+    dent.apply_translation((0, 0, 0.04))
+    parts = [body.difference(dent)]
+    for z in (-0.03, 0.03):  # the loop's two arms and its outer bar
+        arm = trimesh.creation.box(extents=(0.006, 0.03, 0.006))
+        arm.apply_translation((0, -0.048, z))
+        parts.append(arm)
+    bar = trimesh.creation.box(extents=(0.006, 0.006, 0.066))
+    bar.apply_translation((0, -0.06, 0))
+    return trimesh.boolean.union(parts + [bar])
+
+
+def test_up_axis_of_a_nearly_full_mug_with_a_loop_handle():
+    """The cavity rule alone takes the handle side for up here; the flat foot keeps it upright,
+    in every turn."""
+    from fgcore.dataset.canonical import cavity_depth, flat_base
+
+    mug = _nearly_full_mug()
+    assert mug.is_volume
+    assert cavity_depth(mug, 1, -1.0) > cavity_depth(mug, 2, 1.0)  # the failure this guards against
+    assert flat_base(mug, 2, 1.0) > 0.5 > flat_base(mug, 1, -1.0)  # a foot, against the near-flat facets of a side
+    assert detect_up_axis(mug, True) == "z"
+    turns = {"-y": trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]),
+             "x": trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0]),
+             "-z": trimesh.transformations.rotation_matrix(np.pi, [1, 0, 0])}
+    for name, R in turns.items():
+        turned = mug.copy()
+        turned.apply_transform(R)
+        assert detect_up_axis(turned, True) == name
