@@ -12,7 +12,10 @@ depth and intrinsics only, so segmentation and the table fit run) is predicted b
   decomposed again in the process, as before fit_source carried it);
 - ``bundle``: the bundle as it is (fit_source's ``decomp/`` seeds the cache);
 - ``again``: the same frame once more with the cache the ``bundle`` run filled (every decomposition
-  cached: what is left is start-up, imports and the pipeline's own steps).
+  cached: what is left is start-up, imports and the pipeline's own steps);
+- ``new_object``: another object's frame (``demo_scene(seed=NEW_SEED)``) with that cache, as on a
+  robot that has run ``predict`` before: the source's preparation (``fgcore.predict.source_cache``)
+  and decomposition are cached, the new completed mesh's decomposition is not.
 
 Wall seconds of the whole process (imports included) and the pipeline's own step timings
 (``timings.json`` of the output) are recorded. Target: <= 8 s per frame from the command line
@@ -34,6 +37,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results" / "predict_cli.json"
 TARGET_S = 8.0
+NEW_SEED = 424242
 def copy_bundle(src: Path, dest: Path, categories: list[str], carried: bool) -> Path:
     """Copy the stage folders of bundle ``src`` that ``predict`` reads for ``categories``
     (``fgcore.predict.Bundle.files``) into ``dest``; without ``carried`` the copies lack ``decomp/``."""
@@ -84,7 +88,12 @@ def main(argv: list[str] | None = None) -> dict:
                 runs[name] = run_predict(category, demo, bundles[name], Path(a.params), tmp / f"out_{category}_{name}", cache)
             runs["again"] = run_predict(category, demo, bundles["bundle"], Path(a.params), tmp / f"out_{category}_again",
                                         tmp / f"cache_{category}_bundle")
+            other = tmp / f"demo_{category}_new"
+            write_demo(other, demo_scene(category, seed=NEW_SEED))
+            runs["new_object"] = run_predict(category, other, bundles["bundle"], Path(a.params), tmp / f"out_{category}_new",
+                                             tmp / f"cache_{category}_bundle")
             runs["meets_target_new_machine"] = bool(runs["bundle"]["wall_s"] <= TARGET_S)
+            runs["meets_target_new_object"] = bool(runs["new_object"]["wall_s"] <= TARGET_S)
             result["categories"][category] = runs
             print(category, {k: round(v["wall_s"], 1) for k, v in runs.items() if isinstance(v, dict)}, flush=True)
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)

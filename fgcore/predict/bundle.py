@@ -11,6 +11,7 @@ from typing import Any
 from fgcore.config import rng as make_rng
 from fgcore.errors import FuncGraspError
 from fgcore.lazy import lazy
+from fgcore.predict import source_cache
 from fgcore.predict.settings import Settings
 
 geometry_train = lazy("fgcore.geometry.train")
@@ -64,6 +65,9 @@ class Models:
 
 _CACHE: dict[tuple, Models] = {}
 
+SOURCE_FILES = ("segmentation", "nsgf", "source_field", "source_mesh", "source_grasps")
+"""The bundle files the prepared source is made from (its machine-cache key, ``source_cache``)."""
+
 
 def _stamp(paths: dict[str, Path]) -> tuple:
     return tuple((k, str(p.resolve()), p.stat().st_mtime_ns, p.stat().st_size) for k, p in sorted(paths.items()))
@@ -71,7 +75,8 @@ def _stamp(paths: dict[str, Path]) -> tuple:
 
 def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Models, bool]:
     """The category's networks and its prepared source (``prepare_source``), cached per process
-    by file identity and settings -> (models, cache_hit)."""
+    by file identity and settings -> (models, cache_hit); the prepared source also on this machine
+    across processes (``fgcore.predict.source_cache``)."""
     paths = bundle.require(category)
     key = (category, _stamp(paths), settings.transfer, settings.sim, settings.base.seed)
     if key in _CACHE:
@@ -84,7 +89,10 @@ def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Mode
     t1 = time.perf_counter()
     inp = transfer_run.TransferInputs(geometry=Path(), views_index=Path(), views_mcap=Path(), source=paths["source_mesh"].parent,
                                       fit_source=paths["nsgf"].parent, segmentation=paths["segmentation"])
-    source = transfer_run._load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"), settings.sim)
+    skey = source_cache.source_key({k: paths[k] for k in SOURCE_FILES}, category, settings.transfer, settings.sim,
+                                   settings.base.seed, settings.base.threads, torch.__version__)
+    source = transfer_run._load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"), settings.sim,
+                                       prepared=source_cache.cached_source(skey))
     t2 = time.perf_counter()
     ccfg = comp_blob["config"]
     models = Models(pose, int(pose_blob["config"]["n_points"]), comp, int(ccfg["resolution"]), float(ccfg["trunc_voxels"]),

@@ -41,7 +41,7 @@ from fgcore.schemas import GEOMETRY_SCHEMA, TARGETS_SCHEMA  # noqa: F401 (re-exp
 from fgcore.sim import make_runner
 from fgcore.sim.decompose import seed_cache
 from fgcore.transfer.fanout import map_targets
-from fgcore.transfer.pipeline import TransferConfig, observed_in, prepare_source, transfer_target
+from fgcore.transfer.pipeline import Source, TransferConfig, observed_in, prepare_source, transfer_target
 from fgcore.transforms import invert, table_plane
 from fgcore.views import read_views
 from fgcore.viz.scene import SceneWriter
@@ -90,9 +90,13 @@ def choose_targets(geometry: pa.Table, max_targets: int) -> list[dict]:
     return [chosen[i] for i in idx]
 
 
-def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=None):
+def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=None, prepared=None):
     """The prepared ``Source`` of a category (``prepare_source``), its start test on the source's
-    simulator object that fit_source carries (``decomp/``, into this machine's cache first)."""
+    simulator object that fit_source carries (``decomp/``, into this machine's cache first).
+
+    ``prepared``: None, or ``prepared(compute, assemble) -> Source`` (``fgcore.predict.source_cache``),
+    which either calls ``compute()`` (the preparation) or hands the arrays it computes, stored
+    earlier, to ``assemble(centres, T, width)``."""
     seed_cache(inp.fit_source / "decomp")
     mesh = load_mesh(require(inp.source / "mesh.ply", "annotate_source"))
     labels = read_grasps(require(inp.source / "source_grasps.parquet", "annotate_source"))
@@ -100,7 +104,11 @@ def _load_source(inp: TransferInputs, cfg: TransferConfig, seg, rng, sim_config=
     ok = np.array([bool(s) for s in labels.column("success").to_pylist()])
     model, _ = load_nsgf(require(inp.fit_source / "nsgf.pt", "fit_source"))
     field = ShapeField.load(require(inp.fit_source / "field.npz", "fit_source"))
-    return prepare_source(mesh, field, model, seg, T[ok], w[ok], cfg, rng, sim_config)
+    labels_T, labels_w = T[ok], w[ok]
+    if prepared is None:
+        return prepare_source(mesh, field, model, seg, labels_T, labels_w, cfg, rng, sim_config)
+    return prepared(lambda: prepare_source(mesh, field, model, seg, labels_T, labels_w, cfg, rng, sim_config),
+                    lambda centres, T, width: Source(mesh, field, model, centres, T, width, labels_T, labels_w))
 
 
 def _antipodal(view, T_cam_obj_est: np.ndarray, rng):
