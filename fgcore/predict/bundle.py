@@ -90,7 +90,7 @@ def load_models(bundle: Bundle, category: str, settings: Settings) -> tuple[Mode
     inp = transfer_run.TransferInputs(geometry=Path(), views_index=Path(), views_mcap=Path(), source=paths["source_mesh"].parent,
                                       fit_source=paths["nsgf"].parent, segmentation=paths["segmentation"])
     skey = source_cache.source_key({k: paths[k] for k in SOURCE_FILES}, category, settings.transfer, settings.sim,
-                                   settings.base.seed, settings.base.threads, torch.__version__)
+                                   settings.base.seed, settings.base.threads)
     source = transfer_run._load_source(inp, settings.transfer, seg, make_rng(settings.base, "predict", category, "source"), settings.sim,
                                        prepared=source_cache.cached_source(skey))
     t2 = time.perf_counter()

@@ -4,8 +4,9 @@ Preparing a category's source (dense inference of its NSGF, the start test of th
 simulator, its primitive centres) takes 1-2 s and gives the same arrays for the same bundle,
 settings and code, so every ``funcgrasp predict`` process after the first on a machine reads them
 from ``$FUNCGRASP_CACHE/source/<key>.npz`` (the decompositions' cache folder) instead. The key
-is the sha256 of the bundle files the source is made from (their bytes), the settings, the seed
-and every ``fgcore`` source file (a code change never reads a stale entry). Entries carry a
+is the sha256 of the bundle files the source is made from (their bytes), the settings, the seed,
+every ``fgcore`` source file and the versions of the numerical packages (a code or library
+change never reads a stale entry; entries are per machine, as outputs differ across CPU families). Entries carry a
 content hash (as cached decompositions do); one that fails it is computed and written again.
 """
 
@@ -30,14 +31,26 @@ FIELDS = ("centres", "T", "width")
 _CODE: str | None = None
 
 
+PACKAGES = ("numpy", "scipy", "torch", "trimesh", "open3d-cpu", "open3d", "pybullet", "coacd")
+"""Installed packages whose versions are part of the key (a missing one counts as its absence)."""
+
+
 def code_digest() -> str:
-    """sha256 over the path and bytes of every ``.py`` file of the ``fgcore`` package (sorted)."""
+    """sha256 over the path and bytes of every ``.py`` file of the ``fgcore`` package (sorted) and
+    the installed versions of ``PACKAGES``."""
     global _CODE
     if _CODE is None:
+        from importlib import metadata
+
         root = Path(__file__).resolve().parents[1]
         h = hashlib.sha256()
         for f in sorted(root.rglob("*.py")):
             h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+        for name in PACKAGES:
+            try:
+                h.update(f"{name}=={metadata.version(name)}\0".encode())
+            except metadata.PackageNotFoundError:
+                h.update(f"{name} absent\0".encode())
         _CODE = h.hexdigest()
     return _CODE
 
