@@ -22,6 +22,17 @@ def _arrays(rng):
     return dict(centres=rng.normal(size=(5, 3)), T=rng.normal(size=(7, 4, 4)), width=rng.uniform(size=7).astype(np.float32))
 
 
+def _counting(want):
+    """(compute, calls): ``compute()`` returns a source of ``want`` and appends to ``calls``."""
+    calls = []
+
+    def compute():
+        calls.append(1)
+        return _Source(**want)
+
+    return compute, calls
+
+
 @pytest.fixture()
 def cache(tmp_path, monkeypatch):
     monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "cache"))
@@ -30,12 +41,7 @@ def cache(tmp_path, monkeypatch):
 
 def test_second_call_reads_the_stored_arrays_bit_for_bit(cache):
     want = _arrays(np.random.default_rng(0))
-    calls = []
-
-    def compute():
-        calls.append(1)
-        return _Source(**want)
-
+    compute, calls = _counting(want)
     prepared = source_cache.cached_source("k1")
     first = prepared(compute, lambda **a: _Source(**a, other="assembled"))
     second = prepared(compute, lambda **a: _Source(**a, other="assembled"))
@@ -48,12 +54,7 @@ def test_second_call_reads_the_stored_arrays_bit_for_bit(cache):
 
 def test_a_corrupt_entry_is_prepared_again(cache):
     want = _arrays(np.random.default_rng(1))
-    calls = []
-
-    def compute():
-        calls.append(1)
-        return _Source(**want)
-
+    compute, calls = _counting(want)
     prepared = source_cache.cached_source("k2")
     prepared(compute, lambda **a: _Source(**a))
     path = source_cache.entry_path("k2")
