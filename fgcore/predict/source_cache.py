@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import io
 import logging
+from importlib import metadata
 from pathlib import Path
 from typing import Callable
 
@@ -40,8 +41,6 @@ def code_digest() -> str:
     the installed versions of ``PACKAGES``."""
     global _CODE
     if _CODE is None:
-        from importlib import metadata
-
         root = Path(__file__).resolve().parents[1]
         h = hashlib.sha256()
         for f in sorted(root.rglob("*.py")):
