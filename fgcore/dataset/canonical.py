@@ -130,8 +130,9 @@ def cavity_depth(mesh: trimesh.Trimesh, axis: int, sign: float, n: int = 15) -> 
 def flat_base(mesh: trimesh.Trimesh, axis: int, sign: float, tol: float = 0.003, min_cos: float = 0.95) -> float:
     """How flat the object's bottom is if ``sign * axis`` (source frame) points up: the area of
     the faces that face down (normal . -sign*axis > ``min_cos``) within ``tol`` (m) of the lowest
-    point along that axis, as a share of the bbox cross-section across it. A mug's or bowl's foot
-    gives 0.1-0.6 (``docs/dataset.md``), a side or a rim about 0-0.3."""
+    point along that axis, as a share of the bbox cross-section across it. On the shared ACRONYM
+    mugs and bowls a flat foot gives 0.1-0.6 and a round bottom ~0.01, a side's near-flat facets
+    0.2-0.3 (``docs/dataset.md``)."""
     h = sign * mesh.triangles_center[:, axis]
     down = sign * mesh.face_normals[:, axis] < -min_cos
     ext = mesh.extents[[j for j in range(3) if j != axis]]

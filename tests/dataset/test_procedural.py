@@ -61,8 +61,9 @@ def test_width_range_sets_the_body_diameter_and_nothing_else():
         assert g.mesh.is_watertight and g.mesh.extents[1] <= w[1] * 1.15 + 1e-6  # tapered or bulged bodies
         b = procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35), (0.085, 0.108))
         assert 0.085 - 1e-9 <= 2 * b["radius"] <= min(0.108, max(0.085, 0.45 * b["height"])) + 1e-9
-        assert procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35), (0.045, 0.078)) != \
-            procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35), (0.085, 0.108))
+        d = procedural.sample_bottle_params(np.random.default_rng(i), (0.15, 0.35))
+        derived = {"radius", "neck_radius", "cap_radius", "shoulder_height", "neck_length"}  # follow the body radius
+        assert {k for k in d if d[k] != b[k]} <= derived and d["height"] == b["height"]
     assert procedural.sample_mug_params(np.random.default_rng(0)) == \
         procedural.sample_mug_params(np.random.default_rng(0), procedural.MUG_HEIGHT, procedural.MUG_WIDTH)
 
