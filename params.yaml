@@ -19,6 +19,8 @@ categories:                 # the category registry (fgcore/categories.py; READM
     shapenet_synset: "03797390"
     acronym_prefix: Mug
     acronym_source: ../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5   # annotate_source.mode acronym
+    overrides:              # this category's own training settings, {section: {key: value}} (train_pose, train_completion, fit_primitives, train_segmentation)
+      train_segmentation: {iterations: 1200}   # 400 -> 1,200: test accuracy 0.59 -> 0.73, 283 -> 312 grasps/object (docs/primitives.md)
   bowl:
     generator: bowl
     mesh_folder: ""
@@ -33,6 +35,7 @@ categories:                 # the category registry (fgcore/categories.py; READM
     shapenet_synset: "02880940"
     acronym_prefix: Bowl
     acronym_source: ../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5
+    overrides: {}
   bottle:
     generator: bottle
     mesh_folder: ""
@@ -47,6 +50,8 @@ categories:                 # the category registry (fgcore/categories.py; READM
     shapenet_synset: "02876657"
     acronym_prefix: Bottle
     acronym_source: ../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5
+    overrides:              # the bottle's segmentation learns slowest: test accuracy 0.47 -> 0.57 (docs/primitives.md)
+      train_segmentation: {iterations: 1200}
 augment:
   source: procedural      # procedural | shapenet | acronym (then set root) | procedural+shapenet | procedural+acronym
   root: ""                # ShapeNetCore v2 or ACRONYM folder for real data

@@ -27,6 +27,10 @@ FRONTS = ("none", "handle")
 MEASURES = ("height", "diameter")
 VARIANT_FAMILIES = ("taper_stretch", "stretch", "none")
 MESH_SUFFIXES = (".obj", ".ply", ".stl", ".off", ".glb")
+OVERRIDABLE = ("train_pose", "train_completion", "fit_primitives", "train_segmentation")
+"""The params.yaml sections a category may override (``Category.overrides``): the training stages',
+each read only by its own per-category stage (and ``infer_geometry``, per category, for
+``train_completion``), so an override can never make two stages disagree."""
 
 
 def _check(ok: bool, key: str, why: str) -> None:
@@ -75,6 +79,11 @@ class Category:
     """File-name prefix of the category's ACRONYM grasp files (``Mug_<id>_<scale>.h5``)."""
     acronym_source: str = ""
     """The ACRONYM h5 of the source object (``annotate_source.mode: acronym``), relative to the root."""
+    overrides: dict = dataclasses.field(default_factory=dict)
+    """This category's own values of training settings, ``{section: {key: value}}``, merged over that
+    params.yaml section when its stage runs for the category (``fgcore.config.load_stage(...,
+    category=)``), e.g. ``{train_segmentation: {iterations: 1200}}``; sections: ``OVERRIDABLE``;
+    ``{}`` = the sections as they are. Keys and values are checked like the section's own."""
 
     def validate(self) -> None:
         _check(self.up_axis in UP_AXES, "up_axis", f"must be one of {', '.join(UP_AXES)}, got {self.up_axis!r}")
@@ -85,6 +94,9 @@ class Category:
                f"must be [min, max] in metres with 0 < min <= max <= 2, got {list(self.size)}")
         _check(len(self.width) in (0, 2) and (not self.width or 0 < self.width[0] <= self.width[1] <= 2.0), "width",
                f"must be [] or [min, max] in metres with 0 < min <= max <= 2, got {list(self.width)}")
+        for section, values in self.overrides.items():
+            _check(section in OVERRIDABLE, "overrides", f"{section!r} cannot be overridden per category (sections: {', '.join(OVERRIDABLE)})")
+            _check(isinstance(values, dict), f"overrides.{section}", f"expected a mapping of keys, got {type(values).__name__}")
         _check(bool(self.generator or self.mesh_folder or self.shapenet_synset or self.acronym_prefix), "generator",
                "the category needs a mesh source: generator, mesh_folder, shapenet_synset or acronym_prefix")
 
@@ -92,13 +104,15 @@ class Category:
 BUILTIN: dict[str, Category] = {
     "mug": Category(generator="mug", up_axis="z", open_top=True, front="handle", symmetric=False, size=(0.08, 0.13),
                     size_measure="height", variants="taper_stretch", shapenet_synset="03797390", acronym_prefix="Mug",
-                    acronym_source="../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5"),
+                    acronym_source="../shared/data/acronym/grasps/Mug_62634df2ad8f19b87d1b7935311a2ed0_0.02328042176991366.h5",
+                    overrides={"train_segmentation": {"iterations": 1200}}),
     "bowl": Category(generator="bowl", up_axis="z", open_top=True, front="none", symmetric=True, size=(0.10, 0.25),
                      size_measure="diameter", variants="taper_stretch", shapenet_synset="02880940", acronym_prefix="Bowl",
                      acronym_source="../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5"),
     "bottle": Category(generator="bottle", up_axis="y", front="none", symmetric=True, size=(0.15, 0.35),
                        size_measure="height", variants="stretch", shapenet_synset="02876657", acronym_prefix="Bottle",
-                       acronym_source="../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5"),
+                       acronym_source="../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5",
+                       overrides={"train_segmentation": {"iterations": 1200}}),
 }
 """The paper's categories (TransGrasp's source objects); params.yaml spells the same entries."""
 

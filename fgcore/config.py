@@ -260,6 +260,8 @@ def load_registry(data: Mapping[str, Any] | None, section: str = "categories") -
         check(isinstance(name, str) and name.isidentifier() and name.islower(), section,
               f"category names must be lower-case identifiers (file and stage names), got {name!r}")
         out[name] = from_dict(Category, entry, f"{section}.{name}", base=BUILTIN.get(name))  # a built-in keeps its own defaults
+        for over, values in out[name].overrides.items():  # typos fail in every stage, not only in the one that reads them
+            from_dict(section_class(over), values, f"{section}.{name}.overrides.{over}")
     check(bool(out), section, "must define at least one category")
     prefixes = [c.acronym_prefix for c in out.values() if c.acronym_prefix]
     dup = sorted({p for p in prefixes if prefixes.count(p) > 1})
@@ -273,13 +275,22 @@ def load_base(params: Mapping[str, Any]) -> BaseConfig:
     return from_dict(BaseConfig, params.get("base"), "base", base=BaseConfig(registry=registry))
 
 
-def load_stage(path: str | Path, section: str, cls: type[T]) -> tuple[BaseConfig, T]:
-    """Load ``base`` (with the category registry) and the stage's own ``section`` from params.yaml."""
+def load_stage(path: str | Path, section: str, cls: type[T], category: str | None = None) -> tuple[BaseConfig, T]:
+    """Load ``base`` (with the category registry) and the stage's own ``section`` from params.yaml.
+
+    ``category``: the stage runs for that category (an unknown name is a one-line error); its
+    registry entry's ``overrides[section]`` (``fgcore.categories.Category.overrides``) is merged
+    over the section, key by key (a nested mapping keeps the section's other values)."""
     params = load_params(path, extra=(section,))
     base = load_base(params)
     if section not in params:
         raise ConfigError(f"{path}: missing section {section!r}")
-    return base, from_dict(cls, params.get(section), section)
+    cfg = from_dict(cls, params.get(section), section)
+    if category is not None:
+        over = base.category(category).overrides.get(section)
+        if over:
+            cfg = from_dict(cls, over, f"categories.{category}.overrides.{section}", base=cfg)
+    return base, cfg
 
 
 def stage_seed(base: BaseConfig, stage: str, *extra: object) -> int:

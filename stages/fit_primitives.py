@@ -16,6 +16,5 @@ def main(
     from fgcore.primitives.config import FitPrimitivesConfig
     from fgcore.primitives.pipeline import run_fit_primitives
 
-    base, cfg = load_stage(params, "fit_primitives", FitPrimitivesConfig)
-    base.category(category)  # an unknown name is a one-line error naming the registry
+    base, cfg = load_stage(params, "fit_primitives", FitPrimitivesConfig, category)  # + its overrides; unknown: one-line error
     run_fit_primitives(base, cfg, category, objects, out or f"artifacts/fit_primitives/{category}")

@@ -24,7 +24,7 @@ def main(
 
     base, cfg = load_stage(params, "infer_geometry", InferGeometryConfig)
     base.category(category)  # an unknown name is a one-line error naming the registry
-    _, comp_cfg = load_stage(params, "train_completion", TrainCompletionConfig)
+    _, comp_cfg = load_stage(params, "train_completion", TrainCompletionConfig, category)  # as train_completion ran for it
     pose_path = require(Path(models) / "train_pose" / category / "model.pt", "train_pose")
     comp_path = require(Path(models) / "train_completion" / category / "model.pt", "train_completion")
     require(objects, "augment"), require(views, "render")

@@ -22,8 +22,7 @@ def main(
     from fgcore.geometry.config import TrainCompletionConfig
     from fgcore.geometry.train import run_train_completion
 
-    base, cfg = load_stage(params, "train_completion", TrainCompletionConfig)
-    base.category(category)  # an unknown name is a one-line error naming the registry
+    base, cfg = load_stage(params, "train_completion", TrainCompletionConfig, category)  # + its overrides; unknown: one-line error
     pose_path = require(pose_model.format(category=category), "train_pose")
     require(objects, "augment"), require(views, "render")
     with atomic_dir(Path(out) / category, SIDECARS) as tmp:

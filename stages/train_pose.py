@@ -21,8 +21,7 @@ def main(
     from fgcore.geometry.config import TrainPoseConfig
     from fgcore.geometry.train import run_train_pose
 
-    base, cfg = load_stage(params, "train_pose", TrainPoseConfig)
-    base.category(category)  # an unknown name is a one-line error naming the registry
+    base, cfg = load_stage(params, "train_pose", TrainPoseConfig, category)  # + its overrides; unknown: one-line error
     require(objects, "augment"), require(views, "render")
     with atomic_dir(Path(out) / category, SIDECARS) as tmp:
         run_train_pose(base, cfg, category, objects, views, tmp, root=root)

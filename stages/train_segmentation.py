@@ -17,8 +17,7 @@ def main(
     from fgcore.primitives.config import TrainSegmentationConfig
     from fgcore.primitives.pipeline import run_train_segmentation
 
-    base, cfg = load_stage(params, "train_segmentation", TrainSegmentationConfig)
-    base.category(category)  # an unknown name is a one-line error naming the registry
+    base, cfg = load_stage(params, "train_segmentation", TrainSegmentationConfig, category)  # + its overrides; unknown: one-line error
     run_train_segmentation(
         base, cfg, category, objects, fit or f"artifacts/fit_primitives/{category}", out or f"artifacts/train_segmentation/{category}"
     )

@@ -191,3 +191,78 @@ def test_binary_and_unreadable_params_files(tmp_path):
             load_params(locked)
     finally:
         locked.chmod(0o600)
+
+
+# ---- per-category overrides of the training sections (categories.<c>.overrides) ---------------
+
+def _params_with(tmp_path, overrides: str, section: str = "train_segmentation: {iterations: 400, lr: 0.001}"):
+    p = tmp_path / "params.yaml"
+    p.write_text(f"base: {{categories: [mug, bottle]}}\ncategories:\n  mug: {{overrides: {{}}}}\n  bottle: {{overrides: {overrides}}}\n{section}\n")
+    return p
+
+
+def test_a_category_override_changes_only_that_categorys_stage(tmp_path):
+    from fgcore.primitives.config import TrainSegmentationConfig
+
+    p = _params_with(tmp_path, "{train_segmentation: {iterations: 1200}}")
+    _, plain = load_stage(p, "train_segmentation", TrainSegmentationConfig)
+    _, mug = load_stage(p, "train_segmentation", TrainSegmentationConfig, "mug")
+    _, bottle = load_stage(p, "train_segmentation", TrainSegmentationConfig, "bottle")
+    assert plain == mug and (plain.iterations, plain.lr) == (400, 0.001)
+    assert bottle == dataclasses.replace(plain, iterations=1200)  # the section's other values kept
+    with pytest.raises(ConfigError, match=r"^category: unknown category 'cup'"):
+        load_stage(p, "train_segmentation", TrainSegmentationConfig, "cup")
+
+
+def test_a_nested_override_keeps_the_sections_other_nested_values(tmp_path):
+    from fgcore.geometry.config import TrainCompletionConfig
+
+    p = _params_with(tmp_path, "{train_completion: {iterations: 7}}", "train_completion: {iterations: 50, lr: 0.002}")
+    _, plain = load_stage(p, "train_completion", TrainCompletionConfig, "mug")
+    _, bottle = load_stage(p, "train_completion", TrainCompletionConfig, "bottle")
+    assert bottle == dataclasses.replace(plain, iterations=7) and bottle.lr == 0.002
+
+
+@pytest.mark.parametrize(
+    "overrides, match",
+    [
+        ("{transfer: {max_targets: 2}}", r"^categories.bottle.overrides: 'transfer' cannot be overridden per category"),
+        ("{train_segmentation: 5}", r"^categories.bottle.overrides.train_segmentation: expected a mapping"),
+        ("{train_segmentation: {iteratons: 5}}", r"^categories.bottle.overrides.train_segmentation.iteratons: unknown key \(did you mean 'iterations'\?\)"),
+        ("{train_pose: {iterations: 0}}", r"^categories.bottle.overrides.train_pose.iterations: "),
+        ("[1]", r"^categories.bottle.overrides: expected a mapping"),
+    ],
+)
+def test_bad_overrides_fail_in_every_stage_in_one_line(tmp_path, overrides, match):
+    """A bad override is an error wherever the registry is read (here: a stage of another section)."""
+    p = _params_with(tmp_path, overrides, "augment: {}")
+    with pytest.raises(ConfigError, match=match) as exc:
+        load_stage(p, "augment", section_class("augment"))
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("profile", ["paper", "tiny"])
+def test_a_profiles_training_settings_reach_every_category(tmp_path, profile):
+    """A profile that sets a key of a training section must not be undone by a category's own
+    override of it (the default mug's and bottle's 1,200 segmentation steps against the paper's
+    10,000 or the tiny profile's 30): the profile sets that category's override too."""
+    import yaml
+
+    from fgcore.categories import OVERRIDABLE
+    from fgcore.config import read_yaml
+    from fgcore.profiles import deep_merge, merged
+
+    own = read_yaml(ROOT / "params" / f"{profile}.yaml")
+    params = merged(profile, ROOT)
+    p = tmp_path / "params.yaml"
+    p.write_text(yaml.safe_dump(params))
+    checked = 0
+    for section in set(OVERRIDABLE) & set(own):
+        cls = section_class(section)
+        for name in params["categories"]:
+            _, cfg = load_stage(p, section, cls, name)
+            mine = own.get("categories", {}).get(name, {}).get("overrides", {}).get(section, {})
+            # the profile's values (its own override of this category last) are already in force
+            assert from_dict(cls, deep_merge(own[section], mine), section, base=cfg) == cfg, (profile, name, section)
+            checked += 1
+    assert checked
