@@ -217,10 +217,12 @@ def test_a_category_override_changes_only_that_categorys_stage(tmp_path):
 def test_a_nested_override_keeps_the_sections_other_nested_values(tmp_path):
     from fgcore.geometry.config import TrainCompletionConfig
 
-    p = _params_with(tmp_path, "{train_completion: {iterations: 7}}", "train_completion: {iterations: 50, lr: 0.002}")
+    p = _params_with(tmp_path, "{train_completion: {iterations: 7, synth: {views_per_object: 2}}}",
+                     "train_completion: {iterations: 50, lr: 0.002, synth: {depth_noise: 0.002}}")
     _, plain = load_stage(p, "train_completion", TrainCompletionConfig, "mug")
     _, bottle = load_stage(p, "train_completion", TrainCompletionConfig, "bottle")
-    assert bottle == dataclasses.replace(plain, iterations=7) and bottle.lr == 0.002
+    assert plain.synth.depth_noise == 0.002 and plain.synth.views_per_object != 2
+    assert bottle == dataclasses.replace(plain, iterations=7, synth=dataclasses.replace(plain.synth, views_per_object=2))
 
 
 @pytest.mark.parametrize(
