@@ -18,7 +18,7 @@ from tqdm import tqdm
 from fgcore.config import check
 from fgcore.errors import FuncGraspError
 from fgcore.lazy import lazy
-from fgcore.nsgf import losses
+from fgcore.nsgf import losses, optim
 from fgcore.nsgf.model import NSGF, run_field
 from fgcore.nsgf.targets import NSGFTargets
 from fgcore.nsgf.width import refine_width
@@ -107,7 +107,7 @@ def fit_nsgf(
         model.load_state_dict(init_state)
     data = _tensors(targets)
     n = len(targets)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    opt = optim.Adam(model.parameters(), lr=cfg.lr)  # torch.optim.Adam's updates without its torch._dynamo import
     model.train()
     history: list[dict[str, float]] = []
     for it in tqdm(range(cfg.iterations), desc="fit nsgf", disable=not progress, leave=False):
