@@ -111,8 +111,7 @@ BUILTIN: dict[str, Category] = {
                      acronym_source="../shared/data/acronym/grasps/Bowl_8bb057d18e2fcc4779368d1198f406e7_0.00039522838962311325.h5"),
     "bottle": Category(generator="bottle", up_axis="y", front="none", symmetric=True, size=(0.15, 0.35),
                        size_measure="height", variants="stretch", shapenet_synset="02876657", acronym_prefix="Bottle",
-                       acronym_source="../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5",
-                       overrides={"train_segmentation": {"iterations": 1200}}),
+                       acronym_source="../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5"),
 }
 """The paper's categories (TransGrasp's source objects); params.yaml spells the same entries."""
 

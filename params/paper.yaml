@@ -18,9 +18,8 @@ fit_primitives:
 train_segmentation:
   iterations: 10000
   batch_size: 12
-categories:                          # a category's own training steps (the default mug's and bottle's 1,200) would undo the 10,000
+categories:                          # a category's own training steps (the default mug's 1,200) would undo the 10,000
   mug: {overrides: {train_segmentation: {iterations: 10000}}}
-  bottle: {overrides: {train_segmentation: {iterations: 10000}}}
 train_pose:
   iterations: 20000
 train_completion:

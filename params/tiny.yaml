@@ -31,9 +31,8 @@ fit_primitives:
   n_uniform: 500
   label_points: 1024
   plot_instances: 2
-categories:                 # the registry's own training steps (mug and bottle: 1,200) would undo the 30 below
+categories:                 # the registry's own training steps (the mug's 1,200) would undo the 30 below
   mug: {overrides: {train_segmentation: {iterations: 30}}}
-  bottle: {overrides: {train_segmentation: {iterations: 30}}}
 train_segmentation:
   iterations: 30
   n_points: 512

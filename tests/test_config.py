@@ -246,7 +246,7 @@ def test_bad_overrides_fail_in_every_stage_in_one_line(tmp_path, overrides, matc
 @pytest.mark.parametrize("profile", ["paper", "tiny"])
 def test_a_profiles_training_settings_reach_every_category(tmp_path, profile):
     """A profile that sets a key of a training section must not be undone by a category's own
-    override of it (the default mug's and bottle's 1,200 segmentation steps against the paper's
+    override of it (the default mug's 1,200 segmentation steps against the paper's
     10,000 or the tiny profile's 30): the profile sets that category's override too."""
     import yaml
 
