@@ -50,7 +50,7 @@ categories:                 # the category registry (fgcore/categories.py; READM
     shapenet_synset: "02876657"
     acronym_prefix: Bottle
     acronym_source: ../shared/data/acronym/grasps/Bottle_3108a736282eec1bc58e834f0b160845_0.01685461529193486.h5
-    overrides: {}           # 1,200 segmentation steps raised its test accuracy 0.47 -> 0.57 but no real-shape figure (docs/primitives.md)
+    overrides: {}           # 1,200 segmentation steps: test accuracy 0.47 -> 0.57 but no clear gain on real bottles (docs/primitives.md)
 augment:
   source: procedural      # procedural | shapenet | acronym (then set root) | procedural+shapenet | procedural+acronym
   root: ""                # ShapeNetCore v2 or ACRONYM folder for real data

@@ -1,8 +1,9 @@
 """A dynamo-free Adam for the short fits on ``funcgrasp predict``'s path (the NSGF fine-tuning).
 
 ``torch.optim.Optimizer``'s constructor (``add_param_group``, decorated ``@torch._disable_dynamo``)
-imports ``torch._dynamo`` on first use: ~1.3 s of every ``funcgrasp predict`` process on the 2-core
-machine (``benchmarks/results/predict_cli*.json``), for an optimiser that never compiles anything.
+imports ``torch._dynamo`` on first use, for an optimiser that never compiles anything: the NSGF
+fine-tuning step of a ``funcgrasp predict`` process took 1.9-2.8 s with ``torch.optim.Adam`` and
+0.5-1.1 s with this one on the 2-core machine (``benchmarks/results/predict_cli_22dec_b*.json``).
 ``Adam`` here keeps the same state (float32 step counters, zero moments) and calls torch's own
 single-tensor Adam kernel (``torch.optim.adam._single_tensor_adam``, the path ``torch.optim.Adam``
 takes for CPU tensors), so its updates equal ``torch.optim.Adam``'s bit for bit
@@ -31,7 +32,7 @@ class Adam:
 
     def __init__(self, params: Iterable[torch.Tensor], lr: float = 1e-3, betas: tuple[float, float] = (0.9, 0.999),
                  eps: float = 1e-8) -> None:
-        self.params = [p for p in params]
+        self.params = list(params)
         self.lr, self.betas, self.eps = float(lr), (float(betas[0]), float(betas[1])), float(eps)
         self._fallback = torch.optim.Adam(self.params, lr=lr, betas=betas, eps=eps) if _single_tensor_adam is None else None
         self.state: dict[int, dict[str, torch.Tensor]] = {}
