@@ -204,8 +204,9 @@ def read_table(path: str | Path, table_schema: pa.Schema) -> pa.Table:
     path = Path(path)
     if not path.is_file():
         raise ArtifactError(f"{path}: artifact not found")
-    try:
-        table = pq.read_table(path)
+    try:  # ParquetFile, not pq.read_table: that goes through pyarrow.dataset, which imports pandas (~0.4 s a process)
+        with pq.ParquetFile(path) as pf:
+            table = pf.read()
     except Exception as exc:  # pyarrow raises several types for corrupt files
         raise ArtifactError(f"{path}: not a readable Parquet file ({type(exc).__name__})") from None
     want, got = schema_name(table_schema), schema_name(table.schema)

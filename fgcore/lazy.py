@@ -106,22 +106,40 @@ def _agg_backend() -> None:
     importlib.import_module("matplotlib").use("Agg")
 
 
-def _open3d_without_ml() -> None:
-    """open3d's ``__init__`` imports ``open3d.ml`` unconditionally: Open3D-ML's dataset classes,
-    which import scikit-learn (~1 s of open3d's 2.8-3.0 s import on this machine). fgcore uses
-    none of Open3D-ML, so a placeholder module stands in for it, unless it is already imported;
-    any attribute of the placeholder is an AttributeError that says so (an AttributeError, as
-    for any module lacking a name: torch._dynamo reads ``__file__`` of every module loaded)."""
-    if "open3d.ml" in sys.modules or "open3d" in sys.modules:
+def _placeholder(name: str, why: str, names: tuple[str, ...] = ()) -> None:
+    """Put a placeholder module ``name`` into ``sys.modules`` (unless the real one is loaded): any
+    attribute read is an AttributeError that says why (an AttributeError, as for any module lacking
+    a name: torch._dynamo reads ``__file__`` of every module loaded); each of ``names`` is a
+    function that raises the same message when called (for a ``from name import ...`` in the
+    importer)."""
+    if name in sys.modules:
         return
-    placeholder = types.ModuleType("open3d.ml", "placeholder: fgcore.lazy skips Open3D-ML's import (unused by fgcore)")
+    placeholder = types.ModuleType(name, f"placeholder: fgcore.lazy skips {name}'s import ({why})")
+    msg = f"{name}: not loaded in fgcore (fgcore.lazy puts a placeholder in its place: {why}); import it before fgcore uses open3d"
 
     def _missing(attr: str):
-        raise AttributeError(f"open3d.ml.{attr}: Open3D-ML is not loaded in fgcore (fgcore.lazy puts a placeholder "
-                             "in its place to save ~1 s of open3d's import); import open3d.ml before fgcore uses open3d")
+        raise AttributeError(f"{msg} (reading .{attr})")
+
+    def _stub(*_args, **_kwargs):
+        raise RuntimeError(msg)
 
     placeholder.__getattr__ = _missing
-    sys.modules["open3d.ml"] = placeholder
+    for n in names:
+        setattr(placeholder, n, _stub)
+    sys.modules[name] = placeholder
+
+
+def _open3d_without_ml() -> None:
+    """open3d's ``__init__`` imports ``open3d.ml`` unconditionally: Open3D-ML's dataset classes,
+    which import scikit-learn (~1 s of open3d's 2.8-3.0 s import on this machine); and
+    ``open3d.visualization`` imports its Plotly viewer (``draw_plotly``: dash, plotly, pandas,
+    0.4-1.0 s measured 22 Dec 2026 under load). fgcore uses neither, so placeholder modules stand
+    in for them, unless open3d is already imported."""
+    if "open3d" in sys.modules:
+        return
+    _placeholder("open3d.ml", "Open3D-ML, unused by fgcore, ~1 s")
+    _placeholder("open3d.visualization.draw_plotly", "the Plotly viewer, unused by fgcore, dash and pandas",
+                 ("draw_plotly", "draw_plotly_server"))
 
 
 _BEFORE = {"matplotlib.pyplot": _agg_backend, "open3d": _open3d_without_ml}

@@ -37,6 +37,24 @@ def test_table_round_trip_and_bytes(tmp_path):
     np.testing.assert_array_equal(arrow_to_poses(table.column("pose")), poses)
 
 
+def test_read_is_pyarrow_read_table_without_pandas(tmp_path):
+    """``read_table`` gives what ``pyarrow.parquet.read_table`` gives (values, schema, metadata)
+    and does not import pandas (which ``pq.read_table`` does through pyarrow.dataset)."""
+    import subprocess
+    import sys
+
+    import pyarrow.parquet as pq
+
+    rng = np.random.default_rng(1)
+    write_table({"name": pa.array(list("xyz")), "pose": poses_to_arrow(rng.normal(size=(3, 4, 4)))}, DEMO, tmp_path / "a.parquet")
+    ours, theirs = read_table(tmp_path / "a.parquet", DEMO), pq.read_table(tmp_path / "a.parquet").cast(DEMO)
+    assert ours.equals(theirs, check_metadata=True)
+    code = (f"import sys; from fgcore.artifacts import read_table, schema; import pyarrow as pa; from tests.test_artifacts import DEMO; "
+            f"read_table({str(tmp_path / 'a.parquet')!r}, DEMO); assert 'pandas' not in sys.modules, 'pandas imported'")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+
+
 def test_read_rejects_wrong_schema_and_missing(tmp_path):
     other = schema("other/v1", [pa.field("name", pa.string())])
     write_table({"name": pa.array(["x"])}, other, tmp_path / "o.parquet")

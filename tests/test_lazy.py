@@ -149,8 +149,9 @@ assert "matplotlib.pyplot" in sys.modules and matplotlib.get_backend().lower() =
 
 
 def test_open3d_loads_without_open3d_ml():
-    """The placeholder keeps Open3D-ML (and the scikit-learn it imports) out; what fgcore uses of
-    open3d works, and the placeholder answers any use with an AttributeError naming it."""
+    """The placeholders keep Open3D-ML (and the scikit-learn it imports) and the Plotly viewer (dash,
+    pandas) out; what fgcore uses of open3d works (its offscreen renderer's module included), and
+    the placeholders answer any use with an error naming them."""
     _run("""
 import sys
 import numpy as np
@@ -170,6 +171,14 @@ except AttributeError as exc:
     assert "placeholder" in str(exc)
 else:
     raise AssertionError("the placeholder gave an attribute")
+assert "dash" not in sys.modules and "pandas" not in sys.modules
+assert o3d.visualization.rendering.OffscreenRenderer is not None
+try:
+    o3d.visualization.draw_plotly([box])
+except RuntimeError as exc:
+    assert "placeholder" in str(exc) and "draw_plotly" in str(exc)
+else:
+    raise AssertionError("the draw_plotly stand-in drew")
 import torch
 torch.optim.Adam(torch.nn.Linear(2, 2).parameters())  # imports torch._dynamo, which walks sys.modules
 """)
