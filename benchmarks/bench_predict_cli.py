@@ -17,8 +17,9 @@ depth and intrinsics only, so segmentation and the table fit run) is predicted b
   robot that has run ``predict`` before: the source's preparation (``fgcore.predict.source_cache``)
   and decomposition are cached, the new completed mesh's decomposition is not.
 
-Wall seconds of the whole process (imports included) and the pipeline's own step timings
-(``timings.json`` of the output) are recorded. Target: <= 8 s per frame from the command line
+Wall seconds of the whole process (imports included), the pipeline's own step timings
+(``timings.json`` of the output), the writing of the outputs (``write_s``, from the printed
+summary) and what is left (``startup_and_imports_s``: interpreter, imports, settings) are recorded. Target: <= 8 s per frame from the command line
 (the performance issue).
 """
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -58,7 +60,12 @@ def run_predict(category: str, demo: Path, bundle: Path, params: Path, out: Path
     proc = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t
     steps = json.loads((out / "timings.json").read_text()) if (out / "timings.json").is_file() else {}
-    return {"wall_s": wall, "returncode": proc.returncode, "steps_s": steps, "load_avg_1min": os.getloadavg()[0],
+    m = re.search(r"time per step \(s\):.*\bwrite ([0-9.]+)", proc.stdout)  # the CLI times the writing after timings.json
+    write = float(m.group(1)) if m else None
+    rest = wall - steps["total"] - write if write is not None and "total" in steps else None
+    return {"wall_s": wall, "returncode": proc.returncode, "steps_s": steps, "write_s": write,
+            "startup_and_imports_s": rest,  # wall minus the pipeline's steps and the writing: interpreter, imports, settings
+            "load_avg_1min": os.getloadavg()[0],
             **({"stderr_tail": proc.stderr[-500:]} if proc.returncode else {})}
 
 
