@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -49,9 +51,11 @@ def test_read_is_pyarrow_read_table_without_pandas(tmp_path):
     write_table({"name": pa.array(list("xyz")), "pose": poses_to_arrow(rng.normal(size=(3, 4, 4)))}, DEMO, tmp_path / "a.parquet")
     ours, theirs = read_table(tmp_path / "a.parquet", DEMO), pq.read_table(tmp_path / "a.parquet").cast(DEMO)
     assert ours.equals(theirs, check_metadata=True)
-    code = (f"import sys; from fgcore.artifacts import read_table, schema; import pyarrow as pa; from tests.test_artifacts import DEMO; "
-            f"read_table({str(tmp_path / 'a.parquet')!r}, DEMO); assert 'pandas' not in sys.modules, 'pandas imported'")
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    code = ("import sys; import pyarrow as pa; from fgcore.artifacts import POSE_TYPE, read_table, schema; "
+            "demo = schema('demo/v1', [pa.field('name', pa.string()), pa.field('pose', POSE_TYPE)]); "
+            f"read_table({str(tmp_path / 'a.parquet')!r}, demo); assert 'pandas' not in sys.modules, 'pandas imported'")
+    root = Path(__file__).resolve().parents[1]
+    res = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
 
 
