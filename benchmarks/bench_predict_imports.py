@@ -59,8 +59,10 @@ def main(argv: list[str] | None = None) -> dict:
     result = {"benchmark": "predict_imports", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
               "cpus": os.cpu_count(), "root": str(Path(a.root).resolve()), "runs": runs,
               "median_s": walls[len(walls) // 2]}
+    from fgcore.artifacts import write_json
+
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(result, indent=2) + "\n")
+    write_json(result, Path(a.out))
     print(f"median {result['median_s']:.2f} s; wrote {a.out}")
     return result
 
