@@ -1,0 +1,127 @@
+"""Diagnostic: how deep and how filled bowls are, procedural against real.
+
+Two numbers per bowl (``bowl_profile``): the depth ratio (height over rim diameter, the bounding
+box's) and the fill level (where a ray cast down near the axis first meets the surface, as a share
+of the height above the bottom: ~0.1 for an empty bowl, whose ray meets the cavity's bottom; ~1
+for a bowl with a lid or contents flush with the rim). Run over the procedural bowls (a fresh
+seeded draw of ``--procedural`` of them from ``fgcore.dataset.procedural``), ShapeNetCore's bowls
+(``../shared/data/shapenet``, y up) and, for information only (they are the real test objects,
+not a source of settings), the ACRONYM bowls of ``../shared/data/acronym_more`` with their half of
+the fixed split. Writes JSON::
+
+    .venv/bin/python -m benchmarks.bowl_shapes --out benchmarks/results/bowl_shapes.json
+
+The procedural generator's depth range and filled share (``BOWL_FILLED_SHARE``) follow the
+ShapeNetCore figures of this benchmark, never the ACRONYM ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from fgcore.artifacts import write_json
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data"
+FILLED = 0.5
+"""A bowl counts as filled where its fill level is above this."""
+
+
+def bowl_profile(mesh: trimesh.Trimesh, up: int = 2, ring: float = 0.35, rays: int = 6) -> tuple[float, float]:
+    """(fill level, depth ratio) of a bowl ``mesh`` whose opening faces +``up`` (0, 1, 2 = x, y, z).
+
+    Rays are cast down (-up) from above the mesh at the bounding box's axis and at ``rays``
+    points on a ring of ``ring`` times the rim radius around it; each ray's first hit height
+    above the mesh's bottom, over the mesh's height, and the median of those is the fill level
+    (a ray that misses counts as 0). Depth ratio: height / the smaller horizontal extent."""
+    lo, hi = mesh.bounds
+    axes = [i for i in range(3) if i != up]
+    height = float(hi[up] - lo[up])
+    radius = 0.5 * float(min(hi[axes] - lo[axes]))
+    centre = 0.5 * (lo + hi)
+    angles = np.linspace(0.0, 2 * np.pi, rays, endpoint=False)
+    offsets = np.concatenate([[[0.0, 0.0]], ring * radius * np.stack([np.cos(angles), np.sin(angles)], axis=1)])
+    origins = np.tile(centre, (len(offsets), 1))
+    origins[:, axes[0]] += offsets[:, 0]
+    origins[:, axes[1]] += offsets[:, 1]
+    origins[:, up] = hi[up] + 0.1 * height + 1e-3
+    direction = np.zeros((len(origins), 3))
+    direction[:, up] = -1.0
+    loc, index_ray, _ = mesh.ray.intersects_location(origins, direction, multiple_hits=False)
+    levels = np.zeros(len(origins))
+    levels[index_ray] = (loc[:, up] - lo[up]) / height
+    return float(np.median(levels)), height / (2 * radius)
+
+
+def summary(profiles: list[tuple[float, float]]) -> dict:
+    """Counts and quantiles (5, 25, 50, 75, 95 %) of fill levels and depth ratios."""
+    if not profiles:
+        return {"n": 0}
+    fill, ratio = np.array(profiles).T
+    q = [5, 25, 50, 75, 95]
+    return {"n": len(fill), "filled": int((fill > FILLED).sum()), "filled_share": float((fill > FILLED).mean()),
+            "depth_ratio_quantiles": dict(zip(map(str, q), np.percentile(ratio, q).round(3).tolist())),
+            "depth_ratio_min": float(ratio.min()), "depth_ratio_max": float(ratio.max()),
+            "fill_quantiles": dict(zip(map(str, q), np.percentile(fill, q).round(3).tolist()))}
+
+
+def procedural_bowls(n: int, seed: int) -> list[tuple[float, float]]:
+    from fgcore.dataset import procedural
+
+    return [bowl_profile(procedural.bowl(np.random.default_rng([seed, i])).mesh) for i in range(n)]
+
+
+def shapenet_bowls(root: Path) -> list[tuple[float, float]]:
+    files = sorted((root / "02880940").glob("*/models/model_normalized.obj"))
+    return [bowl_profile(trimesh.load(f, force="mesh"), up=1) for f in files]
+
+
+def acronym_bowls(root: Path) -> dict[str, dict]:
+    import benchmarks.real_labels as rl
+    from fgcore.predict import load_settings
+    from fgcore.sim.calibrate import load_split
+
+    spec = load_settings(ROOT / "params.yaml").base.category("bowl")
+    split = load_split()
+    out = {}
+    for h5 in sorted((root / "grasps").glob("Bowl_*.h5")):
+        key = "_".join([h5.name.split("_")[0], h5.name.split("_")[1][:8]])
+        fill, ratio = bowl_profile(rl.canonical_object(h5, spec, "detect")[0])
+        out[key] = {"half": "tune" if key in split["tune"] else "val", "fill": round(fill, 3), "depth_ratio": round(ratio, 3)}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--procedural", type=int, default=200, help="procedural bowls to draw")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--shapenet", default=str(DATA / "shapenet" / "ShapeNetCore.v2"))
+    ap.add_argument("--acronym", default=str(DATA / "acronym_more"))
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bowl_shapes.json"))
+    a = ap.parse_args(argv)
+    t = time.perf_counter()
+    report: dict = {"benchmark": "bowl_shapes", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "filled_above": FILLED,
+                    "procedural": summary(procedural_bowls(a.procedural, a.seed))}
+    if Path(a.shapenet).is_dir():
+        report["shapenet"] = summary(shapenet_bowls(Path(a.shapenet)))
+    if Path(a.acronym).is_dir():
+        per = acronym_bowls(Path(a.acronym))
+        report["acronym_more"] = summary([(v["fill"], v["depth_ratio"]) for v in per.values()]) | {"objects": per}
+    report["wall_s"] = time.perf_counter() - t
+    write_json(report, a.out)
+    for k in ("procedural", "shapenet", "acronym_more"):
+        if k in report:
+            s = report[k]
+            print(f"{k:11s} n {s['n']:3d}  filled {s.get('filled')}  depth/diameter 5-95 %: "
+                  f"{s['depth_ratio_quantiles']['5']}-{s['depth_ratio_quantiles']['95']}")
+    print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
