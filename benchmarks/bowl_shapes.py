@@ -1,18 +1,19 @@
-"""Diagnostic: how deep and how filled bowls are, procedural against real.
+"""Diagnostic: how deep and how filled bowls and mugs are, procedural against real.
 
-Two numbers per bowl (``bowl_profile``): the depth ratio (height over rim diameter, the bounding
-box's) and the fill level (where a ray cast down near the axis first meets the surface, as a share
-of the height above the bottom: ~0.1 for an empty bowl, whose ray meets the cavity's bottom; ~1
-for a bowl with a lid or contents flush with the rim). Run over the procedural bowls (a fresh
-seeded draw of ``--procedural`` of them from ``fgcore.dataset.procedural``), ShapeNetCore's bowls
+Two numbers per vessel (``bowl_profile``): the depth ratio (height over the smaller horizontal
+extent of the bounding box; a bowl's rim diameter) and the fill level (where a ray cast down near
+the axis first meets the surface, as a share of the height above the bottom: ~0.1 for an empty
+bowl or mug, whose ray meets the cavity's bottom; ~1 for one with a lid or contents flush with the
+rim). For each of the bowl and the mug: the procedural ones (a fresh seeded draw of
+``--procedural`` of them from ``fgcore.dataset.procedural``), ShapeNetCore's
 (``../shared/data/shapenet``, y up) and, for information only (they are the real test objects,
-not a source of settings), the ACRONYM bowls of ``../shared/data/acronym_more`` with their half of
+not a source of settings), the ACRONYM ones of ``../shared/data/acronym_more`` with their half of
 the fixed split. Writes JSON::
 
     .venv/bin/python -m benchmarks.bowl_shapes --out benchmarks/results/bowl_shapes.json
 
-The procedural generator's depth range and filled share (``BOWL_FILLED_SHARE``) follow the
-ShapeNetCore figures of this benchmark, never the ACRONYM ones.
+The procedural generator's bowl depth range and filled shares (``MUG_FILLED_SHARE``,
+``BOWL_FILLED_SHARE``) follow the ShapeNetCore figures of this benchmark, never the ACRONYM ones.
 """
 
 from __future__ import annotations
@@ -70,26 +71,29 @@ def summary(profiles: list[tuple[float, float]]) -> dict:
             "fill_quantiles": dict(zip(map(str, q), np.percentile(fill, q).round(3).tolist()))}
 
 
-def procedural_bowls(n: int, seed: int) -> list[tuple[float, float]]:
+CATEGORIES = ("bowl", "mug")
+
+
+def procedural_profiles(category: str, n: int, seed: int) -> list[tuple[float, float]]:
     from fgcore.dataset import procedural
 
-    return [bowl_profile(procedural.bowl(np.random.default_rng([seed, i])).mesh) for i in range(n)]
+    return [bowl_profile(procedural.generate(category, np.random.default_rng([seed, i])).mesh) for i in range(n)]
 
 
-def shapenet_bowls(root: Path) -> list[tuple[float, float]]:
-    files = sorted((root / "02880940").glob("*/models/model_normalized.obj"))
+def shapenet_profiles(root: Path, synset: str) -> list[tuple[float, float]]:
+    files = sorted((root / synset).glob("*/models/model_normalized.obj"))
     return [bowl_profile(trimesh.load(f, force="mesh"), up=1) for f in files]
 
 
-def acronym_bowls(root: Path) -> dict[str, dict]:
+def acronym_profiles(root: Path, category: str) -> dict[str, dict]:
     import benchmarks.real_labels as rl
     from fgcore.predict import load_settings
     from fgcore.sim.calibrate import load_split
 
-    spec = load_settings(ROOT / "params.yaml").base.category("bowl")
+    spec = load_settings(ROOT / "params.yaml").base.category(category)
     split = load_split()
     out = {}
-    for h5 in sorted((root / "grasps").glob("Bowl_*.h5")):
+    for h5 in sorted((root / "grasps").glob(f"{spec.acronym_prefix}_*.h5")):
         key = "_".join([h5.name.split("_")[0], h5.name.split("_")[1][:8]])
         fill, ratio = bowl_profile(rl.canonical_object(h5, spec, "detect")[0])
         out[key] = {"half": "tune" if key in split["tune"] else "val", "fill": round(fill, 3), "depth_ratio": round(ratio, 3)}
@@ -98,27 +102,28 @@ def acronym_bowls(root: Path) -> dict[str, dict]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--procedural", type=int, default=200, help="procedural bowls to draw")
+    ap.add_argument("--procedural", type=int, default=200, help="procedural objects to draw per category")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--shapenet", default=str(DATA / "shapenet" / "ShapeNetCore.v2"))
     ap.add_argument("--acronym", default=str(DATA / "acronym_more"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bowl_shapes.json"))
     a = ap.parse_args(argv)
+    from fgcore.categories import BUILTIN
+
     t = time.perf_counter()
-    report: dict = {"benchmark": "bowl_shapes", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "filled_above": FILLED,
-                    "procedural": summary(procedural_bowls(a.procedural, a.seed))}
-    if Path(a.shapenet).is_dir():
-        report["shapenet"] = summary(shapenet_bowls(Path(a.shapenet)))
-    if Path(a.acronym).is_dir():
-        per = acronym_bowls(Path(a.acronym))
-        report["acronym_more"] = summary([(v["fill"], v["depth_ratio"]) for v in per.values()]) | {"objects": per}
+    report: dict = {"benchmark": "bowl_shapes", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "filled_above": FILLED}
+    for cat in CATEGORIES:
+        r = report[cat] = {"procedural": summary(procedural_profiles(cat, a.procedural, a.seed))}
+        if Path(a.shapenet).is_dir():
+            r["shapenet"] = summary(shapenet_profiles(Path(a.shapenet), BUILTIN[cat].shapenet_synset))
+        if Path(a.acronym).is_dir():
+            per = acronym_profiles(Path(a.acronym), cat)
+            r["acronym_more"] = summary([(v["fill"], v["depth_ratio"]) for v in per.values()]) | {"objects": per}
+        for k, v in r.items():
+            print(f"{cat:5s} {k:12s} n {v['n']:3d}  filled {v.get('filled')}  depth ratio 5-95 %: "
+                  f"{v['depth_ratio_quantiles']['5']}-{v['depth_ratio_quantiles']['95']}")
     report["wall_s"] = time.perf_counter() - t
     write_json(report, a.out)
-    for k in ("procedural", "shapenet", "acronym_more"):
-        if k in report:
-            s = report[k]
-            print(f"{k:11s} n {s['n']:3d}  filled {s.get('filled')}  depth/diameter 5-95 %: "
-                  f"{s['depth_ratio_quantiles']['5']}-{s['depth_ratio_quantiles']['95']}")
     print(f"wrote {a.out}")
     return 0
 
