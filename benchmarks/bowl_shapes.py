@@ -12,8 +12,9 @@ the fixed split. Writes JSON::
 
     .venv/bin/python -m benchmarks.bowl_shapes --out benchmarks/results/bowl_shapes.json
 
-The procedural generator's bowl depth range and filled shares (``MUG_FILLED_SHARE``,
-``BOWL_FILLED_SHARE``) follow the ShapeNetCore figures of this benchmark, never the ACRONYM ones.
+Settings drawn from it come from the ShapeNetCore figures, never the ACRONYM ones: the 22 Dec
+2026 experiment with filled mugs (2/5) and bowls (1/5) and bowl depths of 0.2-0.65 (commit
+57b78cb, measured and reverted; docs/dataset.md) took them from here.
 """
 
 from __future__ import annotations

@@ -12,13 +12,9 @@ warped radially into superellipses. Ranges (see ``docs/dataset.md``) follow real
 
 - mug: 8-13 cm tall (``height_range``), body 6.4-9.2 cm across (``width_range``); straight, tapered or curved
   body; wall 2.5-7 mm, bottom 4-14 mm, optional recessed base; round, D-shaped or squarish
-  handle 4.5-7 cm high with a 1.4-2.8 cm finger hole, 6-12 mm thick and 8-18 mm wide; two
-  fifths of them filled (contents: a flat top at 0.5-0.95 of the cavity's depth).
-- bowl: 10-25 cm across (``diameter_range``), depth 0.2-0.65 of the diameter; hemispherical,
-  conical or flat-bottomed; wall 3-9 mm; optional foot ring and rim lip; a fifth of them filled
-  (contents or a lid flush inside: a flat top at 0.5-0.95 of the cavity's depth). ShapeNetCore's
-  60 bowls span depth 0.22-0.71 of the diameter (5-95 %) and 12 of them are filled above half
-  their depth (``benchmarks/bowl_shapes.py``).
+  handle 4.5-7 cm high with a 1.4-2.8 cm finger hole, 6-12 mm thick and 8-18 mm wide.
+- bowl: 10-25 cm across (``diameter_range``), depth 0.28-0.5 of the diameter; hemispherical,
+  conical or flat-bottomed; wall 3-9 mm; optional foot ring and rim lip.
 - bottle: 15-35 cm tall (``height_range``), body 4.5-7.8 cm across (the gripper opens 8 cm; ``width_range``),
   round or rounded-square; round, conical or S-shaped shoulder; neck 2-3.8 cm wide and
   1.5-30% of the height long; a cap, optionally a bead below it.
@@ -44,10 +40,6 @@ from fgcore.errors import FuncGraspError
 MUG_HEIGHT = (0.08, 0.13)
 MUG_WIDTH = (0.064, 0.092)
 BOWL_DIAMETER = (0.10, 0.25)
-MUG_FILLED_SHARE = 0.4
-"""Share of mugs drawn filled (ShapeNetCore: 26 of 60 mugs, ``benchmarks/bowl_shapes.py``)."""
-BOWL_FILLED_SHARE = 0.2
-"""Share of bowls drawn filled (ShapeNetCore: 12 of 60 bowls, ``benchmarks/bowl_shapes.py``)."""
 BOTTLE_HEIGHT = (0.15, 0.35)
 
 
@@ -150,8 +142,7 @@ def _rim(shell) -> tuple[float, float]:
 
 def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float] = MUG_HEIGHT,
                       width_range: tuple[float, float] | None = None) -> dict[str, Any]:
-    """Sample mug parameters (metres): body style, radii, thicknesses, handle style and size, and
-    ``fill`` (0 = empty; else the filled share of the cavity's depth, drawn last).
+    """Sample mug parameters (metres): body style, radii, thicknesses, handle style and size.
 
     ``width_range``: (min, max) mean body diameter (m), None = ``MUG_WIDTH``; the same draws
     as without it, so only the radius changes."""
@@ -176,7 +167,6 @@ def sample_mug_params(rng: np.random.Generator, height_range: tuple[float, float
     p["handle_bottom_z"] = H - top_margin - span
     p["handle_reach"] = _u(rng, 0.014, 0.028) + b  # centre line; the finger hole is 1.4-2.8 cm
     p["handle_end_angle"] = _u(rng, 60.0, 75.0)
-    p["fill"] = _u(rng, 0.5, 0.95) if rng.random() < MUG_FILLED_SHARE else 0.0
     return p
 
 
@@ -196,9 +186,6 @@ def build_mug(p: dict[str, Any], segments: int = 48) -> Generated:
     cavity = shapes.offset(walls + shapes.box(-top, top, H - 1e-3, H + 0.05), -w)  # no floor yet
     cavity = cavity ^ shapes.box(-1.0, 1.0, tb, H + 0.1)
     cavity = shapes.fillet(cavity, min(0.006, 0.4 * (H - tb)))
-    z_fill = tb + p.get("fill", 0.0) * (H - tb)
-    if p.get("fill", 0.0) > 0:  # contents: the cavity is open only above their flat top
-        cavity = cavity ^ shapes.box(-1.0, 1.0, z_fill, H + 0.1)
     shell = shapes.fillet(outer - cavity, min(0.45 * w, 0.3 * (tb - p["base_recess"])))
     body = shapes.revolve(shell, segments)
     path = _handle_path(p, r_of)
@@ -217,7 +204,7 @@ def build_mug(p: dict[str, Any], segments: int = 48) -> Generated:
         "rim_front": [rim_r, 0.0, rim_z],
         "rim_back": [-rim_r, 0.0, rim_z],
         "bottom_centre": [0.0, 0.0, p["base_recess"]],
-        "cavity_bottom": [0.0, 0.0, z_fill],  # the contents' top when filled
+        "cavity_bottom": [0.0, 0.0, tb],
     }
     mesh, kp = _recentre(mesh, kp)
     return Generated(mesh, p, kp)
@@ -232,8 +219,7 @@ def mug(rng: np.random.Generator, height_range: tuple[float, float] = MUG_HEIGHT
 
 
 def sample_bowl_params(rng: np.random.Generator, diameter_range: tuple[float, float] = BOWL_DIAMETER) -> dict[str, Any]:
-    """Sample bowl parameters (metres): style, diameter, depth, thickness, foot ring, lip and
-    ``fill`` (0 = empty; else the filled share of the cavity's depth, drawn last)."""
+    """Sample bowl parameters (metres): style, diameter, depth, thickness, foot ring, lip."""
     p: dict[str, Any] = {}
     p["diameter"] = D = _u(rng, *diameter_range)
     p["style"] = style = str(rng.choice(["hemispherical", "conical", "flat_bottomed"]))
@@ -242,14 +228,13 @@ def sample_bowl_params(rng: np.random.Generator, diameter_range: tuple[float, fl
     p["foot"] = bool(rng.random() < 0.5)
     p["lip"] = bool(rng.random() < 0.5)
     p["lip_radius"] = t * _u(rng, 0.6, 0.9) if p["lip"] else 0.0
-    p["depth"] = D * (_u(rng, 0.38, 0.65) if style == "hemispherical" else _u(rng, 0.2, 0.5))
+    p["depth"] = D * (_u(rng, 0.38, 0.5) if style == "hemispherical" else _u(rng, 0.28, 0.42))
     rb = {"hemispherical": (0.15, 0.35), "conical": (0.3, 0.5), "flat_bottomed": (0.55, 0.72)}[style]
     p["base_fraction"] = _u(rng, max(rb[0], 0.32 if p["foot"] else 0.0), max(rb[1], 0.4 if p["foot"] else 0.0))
     p["exponent"] = {"hemispherical": 2.0, "conical": 1.0, "flat_bottomed": _u(rng, 2.5, 4.0)}[style]
     p["foot_height"] = _u(rng, 0.004, 0.009) if p["foot"] else 0.0
     p["foot_width"] = _u(rng, 0.003, 0.006)
     p["foot_position"] = _u(rng, 0.75, 0.95)
-    p["fill"] = _u(rng, 0.5, 0.95) if rng.random() < BOWL_FILLED_SHARE else 0.0
     return p
 
 
@@ -268,9 +253,6 @@ def build_bowl(p: dict[str, Any], segments: int = 64) -> Generated:
     column = shapes.box(-R, R, H - 1e-4, H + 0.05)
     cavity = shapes.offset(outer + column, -t) ^ shapes.box(-1.0, 1.0, z0 + tb, H + 0.1)
     shell = outer - cavity
-    z_fill = z0 + tb + p.get("fill", 0.0) * (H - z0 - tb)
-    if p.get("fill", 0.0) > 0:  # contents or a lid: the cavity solid up to a flat top
-        shell = shell + (cavity ^ shapes.box(-1.0, 1.0, z0 + tb - 1e-4, z_fill))
     if p["lip"]:
         shell = shell + shapes.disc(R - 0.7 * lr, H - lr, lr)
     if p["foot"]:
@@ -284,7 +266,7 @@ def build_bowl(p: dict[str, Any], segments: int = 64) -> Generated:
         "rim_front": [rim_r, 0.0, rim_z],
         "rim_back": [-rim_r, 0.0, rim_z],
         "bottom_centre": [0.0, 0.0, z0],
-        "cavity_bottom": [0.0, 0.0, z_fill],  # the contents' top when filled
+        "cavity_bottom": [0.0, 0.0, z0 + tb],
     }
     mesh, kp = _recentre(mesh, kp)
     return Generated(mesh, p, kp)

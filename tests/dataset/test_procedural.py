@@ -38,7 +38,7 @@ def test_sizes_in_real_ranges(generated):
         assert 2 * g.params["handle_half_height"] < 0.02 and 2 * g.params["handle_half_width"] < 0.02
     for g in generated["bowl"]:
         assert 0.10 - 1e-3 <= max(g.mesh.extents[:2]) <= 0.25 + 1e-3
-        assert g.mesh.extents[2] < 0.7 * max(g.mesh.extents[:2])
+        assert g.mesh.extents[2] < 0.6 * max(g.mesh.extents[:2])
     for g in generated["bottle"]:
         assert 0.15 - 1e-3 <= g.mesh.extents[2] <= 0.35 + 1e-6
         assert max(g.mesh.extents[:2]) <= 0.08  # the gripper's opening
@@ -83,8 +83,7 @@ def test_every_mug_has_a_handle_with_a_hole(generated):
 def test_real_cavity(generated, category):
     for g in generated[category]:
         m, kp = g.mesh, g.keypoints
-        if not g.params.get("fill"):  # a filled bowl's cavity is its part above the contents
-            assert m.volume < 0.45 * m.convex_hull.volume
+        assert m.volume < 0.45 * m.convex_hull.volume
         above = kp["cavity_bottom"] + [0, 0, 0.01]
         below = (kp["cavity_bottom"] + kp["bottom_centre"]) / 2
         assert not m.contains([above])[0]
@@ -117,37 +116,10 @@ def test_variety():
     assert {p["handle"] for p in mugs} == {"round", "d_shaped", "squarish"}
     assert {p["style"] for p in bowls} == {"hemispherical", "conical", "flat_bottomed"}
     assert {p["foot"] for p in bowls} == {True, False} and {p["lip"] for p in bowls} == {True, False}
-    filled = [p["fill"] for p in bowls if p["fill"] > 0]
-    assert 2 <= len(filled) <= 16 and all(0.5 <= f <= 0.95 for f in filled)  # a fifth of them, on average
-    filled = [p["fill"] for p in mugs if p["fill"] > 0]
-    assert 8 <= len(filled) <= 24 and all(0.5 <= f <= 0.95 for f in filled)  # two fifths
-    ratio = [p["depth"] / p["diameter"] for p in bowls]
-    assert min(ratio) < 0.28 and max(ratio) > 0.5  # shallower and deeper than before (ShapeNetCore's spread)
     assert {p["section"] for p in bottles} == {"round", "rounded_square"}
     assert {p["shoulder"] for p in bottles} == {"round", "conical", "s_curve"}
     assert np.ptp([p["wall"] for p in mugs]) > 0.002
     assert np.ptp([p["neck_length"] for p in bottles]) > 0.03
-
-
-@pytest.mark.parametrize("category", ["mug", "bowl"])
-def test_filled_vessel_is_solid_up_to_its_fill_level(category):
-    """The same mug or bowl empty and filled: a ray down the axis first meets the cavity's bottom
-    or the contents' flat top (the ``cavity_bottom`` keypoint, at the fill level of the cavity's
-    depth); the filled one holds the extra volume and stays a watertight solid."""
-    sample, build = {"mug": (procedural.sample_mug_params, procedural.build_mug),
-                     "bowl": (procedural.sample_bowl_params, procedural.build_bowl)}[category]
-    p = sample(np.random.default_rng(3))
-    empty = build({**p, "fill": 0.0})
-    full = build({**p, "fill": 0.7})
-    assert full.mesh.is_watertight and full.mesh.volume > 1.5 * empty.mesh.volume
-    top = full.mesh.bounds[1, 2] + 0.05
-    for g in (empty, full):
-        x, y, _ = g.keypoints["cavity_bottom"]
-        loc, _, _ = g.mesh.ray.intersects_location(np.array([[x, y, top]]), np.array([[0.0, 0.0, -1.0]]))
-        assert loc[:, 2].max() == pytest.approx(g.keypoints["cavity_bottom"][2], abs=1e-3)
-    bottom = empty.keypoints["cavity_bottom"][2]
-    rim = empty.keypoints["rim_front"][2]
-    assert full.keypoints["cavity_bottom"][2] == pytest.approx(bottom + 0.7 * (rim - bottom), abs=0.01)
 
 
 def test_rounded_square_bottle_has_flat_sides():

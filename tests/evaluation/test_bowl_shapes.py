@@ -1,4 +1,4 @@
-"""benchmarks.bowl_shapes: the fill level and depth ratio of known procedural bowls."""
+"""benchmarks.bowl_shapes: the fill level and depth ratio of known shapes."""
 
 from __future__ import annotations
 
@@ -6,26 +6,32 @@ import numpy as np
 import pytest
 import trimesh
 
-from benchmarks.bowl_shapes import bowl_profile, summary
+from benchmarks.bowl_shapes import FILLED, bowl_profile, summary
 from fgcore.dataset import procedural
 
 
-def test_fill_level_and_depth_ratio_of_known_bowls():
-    p = procedural.sample_bowl_params(np.random.default_rng(3))
-    empty = procedural.build_bowl({**p, "fill": 0.0})
-    full = procedural.build_bowl({**p, "fill": 0.8})
-    f_empty, r_empty = bowl_profile(empty.mesh)
-    f_full, r_full = bowl_profile(full.mesh)
-    lo = empty.mesh.bounds[0, 2]
-    height = empty.mesh.extents[2]
-    assert f_empty == pytest.approx((empty.keypoints["cavity_bottom"][2] - lo) / height, abs=0.05)  # the inner bottom
-    assert f_full == pytest.approx((full.keypoints["cavity_bottom"][2] - lo) / height, abs=0.05)  # the contents' top
-    assert f_empty < 0.3 < 0.6 < f_full
-    assert r_empty == pytest.approx(r_full) == pytest.approx(height / max(empty.mesh.extents[:2]), rel=0.02)
+def test_empty_bowl_meets_its_cavity_bottom():
+    g = procedural.build_bowl(procedural.sample_bowl_params(np.random.default_rng(3)))
+    fill, ratio = bowl_profile(g.mesh)
+    lo, height = g.mesh.bounds[0, 2], g.mesh.extents[2]
+    assert fill == pytest.approx((g.keypoints["cavity_bottom"][2] - lo) / height, abs=0.05)  # the inner bottom
+    assert fill < FILLED  # an empty bowl is not counted as filled
+    assert ratio == pytest.approx(height / max(g.mesh.extents[:2]), rel=0.02)
+
+
+def test_solid_and_half_filled_cylinders():
+    """A solid cylinder is full (1.0); a cup whose cavity starts halfway up reads 0.5."""
+    solid = trimesh.creation.cylinder(radius=0.05, height=0.04)
+    assert bowl_profile(solid) == pytest.approx((1.0, 0.4), abs=1e-3)
+    cup = trimesh.creation.cylinder(radius=0.05, height=0.1)
+    hole = trimesh.creation.cylinder(radius=0.04, height=0.06)
+    hole.apply_translation([0, 0, 0.03])  # from z = 0 (halfway) to 0.06, above the top at 0.05
+    cup = cup.difference(hole)
+    assert bowl_profile(cup)[0] == pytest.approx(0.5, abs=0.01)
 
 
 def test_up_axis_and_summary():
-    m = procedural.build_bowl({**procedural.sample_bowl_params(np.random.default_rng(1)), "fill": 0.0}).mesh
+    m = procedural.build_bowl(procedural.sample_bowl_params(np.random.default_rng(1))).mesh
     y_up = m.copy().apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))  # +z -> +y
     assert bowl_profile(y_up, up=1) == pytest.approx(bowl_profile(m), abs=1e-6)
     s = summary([(0.1, 0.3), (0.9, 0.4), (0.2, 0.5)])
