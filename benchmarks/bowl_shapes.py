@@ -8,9 +8,11 @@ rim). For each of the bowl and the mug: the procedural ones (a fresh seeded draw
 ``--procedural`` of them from ``fgcore.dataset.procedural``), ShapeNetCore's
 (``../shared/data/shapenet``, y up) and, for information only (they are the real test objects,
 not a source of settings), the ACRONYM ones of ``../shared/data/acronym_more`` with their half of
-the fixed split. Writes JSON::
+the fixed split. With ``--real-labels``, splits those ``benchmarks.real_labels`` results of the
+real mugs and bowls into filled and empty ones. Writes JSON::
 
-    .venv/bin/python -m benchmarks.bowl_shapes --out benchmarks/results/bowl_shapes.json
+    .venv/bin/python -m benchmarks.bowl_shapes --out benchmarks/results/bowl_shapes.json \
+        --real-labels benchmarks/results/real_labels_{tune,val}_22dec_b.json
 
 Settings drawn from it come from the ShapeNetCore figures, never the ACRONYM ones: the 22 Dec
 2026 experiment with filled mugs (2/5) and bowls (1/5) and bowl depths of 0.2-0.65 (commit
@@ -20,6 +22,7 @@ Settings drawn from it come from the ShapeNetCore figures, never the ACRONYM one
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
@@ -101,12 +104,27 @@ def acronym_profiles(root: Path, category: str) -> dict[str, dict]:
     return out
 
 
+def by_fill(rows: list[dict], fills: dict[str, float]) -> dict:
+    """``benchmarks.real_labels`` rows of objects with a fill level in ``fills`` (object ->
+    level), split into filled (> FILLED) and empty -> {group: {objects, coverage (mean),
+    grasps_per_view (mean), sim_omni (mean over views with a simulated score)}}."""
+    out = {}
+    for group in ("filled", "empty"):
+        rs = [r for r in rows if r["object"] in fills and (fills[r["object"]] > FILLED) == (group == "filled")]
+        sims = [r["sim_success"] for r in rs if r.get("sim_success") is not None]
+        out[group] = {"objects": len(rs), "coverage": float(np.mean([r["coverage"] for r in rs])) if rs else None,
+                      "grasps_per_view": float(np.mean([r["n_pred"] for r in rs])) if rs else None,
+                      "sim_omni": float(np.mean(sims)) if sims else None}
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--procedural", type=int, default=200, help="procedural objects to draw per category")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--shapenet", default=str(DATA / "shapenet" / "ShapeNetCore.v2"))
     ap.add_argument("--acronym", default=str(DATA / "acronym_more"))
+    ap.add_argument("--real-labels", nargs="*", default=[], help="benchmarks.real_labels JSON files to split by the fill levels of their mugs and bowls")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bowl_shapes.json"))
     a = ap.parse_args(argv)
     from fgcore.categories import BUILTIN
@@ -123,6 +141,12 @@ def main(argv: list[str] | None = None) -> int:
         for k, v in r.items():
             print(f"{cat:5s} {k:12s} n {v['n']:3d}  filled {v.get('filled')}  depth ratio 5-95 %: "
                   f"{v['depth_ratio_quantiles']['5']}-{v['depth_ratio_quantiles']['95']}")
+    fills = {k: v["fill"] for cat in CATEGORIES for k, v in report[cat].get("acronym_more", {}).get("objects", {}).items()}
+    for path in a.real_labels:
+        split = report.setdefault("real_labels_by_fill", {})[Path(path).name] = by_fill(json.loads(Path(path).read_text())["rows"], fills)
+        for group, v in split.items():
+            print(f"{Path(path).name}: {group:6s} mugs and bowls {v['objects']:2d}  coverage {v['coverage']:.3f}  "
+                  f"grasps/view {v['grasps_per_view']:.0f}  sim omni {v['sim_omni']:.3f}")
     report["wall_s"] = time.perf_counter() - t
     write_json(report, a.out)
     print(f"wrote {a.out}")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from benchmarks.bowl_shapes import FILLED, bowl_profile, summary
+from benchmarks.bowl_shapes import FILLED, bowl_profile, by_fill, summary
 from fgcore.dataset import procedural
 
 
@@ -36,3 +36,13 @@ def test_up_axis_and_summary():
     assert bowl_profile(y_up, up=1) == pytest.approx(bowl_profile(m), abs=1e-6)
     s = summary([(0.1, 0.3), (0.9, 0.4), (0.2, 0.5)])
     assert s["n"] == 3 and s["filled"] == 1 and s["depth_ratio_min"] == 0.3
+
+
+def test_by_fill_splits_rows_and_skips_unscored_views():
+    rows = [{"object": "a", "coverage": 0.1, "n_pred": 10, "sim_success": 0.5},
+            {"object": "b", "coverage": 0.5, "n_pred": 30, "sim_success": None},
+            {"object": "c", "coverage": 0.3, "n_pred": 50, "sim_success": 1.0},
+            {"object": "bottle", "coverage": 0.9, "n_pred": 99, "sim_success": 1.0}]
+    out = by_fill(rows, {"a": 0.9, "b": 0.1, "c": 0.2})
+    assert out["filled"] == {"objects": 1, "coverage": 0.1, "grasps_per_view": 10.0, "sim_omni": 0.5}
+    assert out["empty"] == {"objects": 2, "coverage": pytest.approx(0.4), "grasps_per_view": 40.0, "sim_omni": 1.0}
