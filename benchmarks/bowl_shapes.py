@@ -127,6 +127,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--real-labels", nargs="*", default=[], help="benchmarks.real_labels JSON files to split by the fill levels of their mugs and bowls")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bowl_shapes.json"))
     a = ap.parse_args(argv)
+    for path in a.real_labels:
+        if not Path(path).is_file():
+            raise SystemExit(f"error: --real-labels {path}: no such file")
     from fgcore.categories import BUILTIN
 
     t = time.perf_counter()
@@ -139,12 +142,19 @@ def main(argv: list[str] | None = None) -> int:
             per = acronym_profiles(Path(a.acronym), cat)
             r["acronym_more"] = summary([(v["fill"], v["depth_ratio"]) for v in per.values()]) | {"objects": per}
         for k, v in r.items():
-            print(f"{cat:5s} {k:12s} n {v['n']:3d}  filled {v.get('filled')}  depth ratio 5-95 %: "
-                  f"{v['depth_ratio_quantiles']['5']}-{v['depth_ratio_quantiles']['95']}")
+            if v["n"]:
+                print(f"{cat:5s} {k:12s} n {v['n']:3d}  filled {v.get('filled')}  depth ratio 5-95 %: "
+                      f"{v['depth_ratio_quantiles']['5']}-{v['depth_ratio_quantiles']['95']}")
     fills = {k: v["fill"] for cat in CATEGORIES for k, v in report[cat].get("acronym_more", {}).get("objects", {}).items()}
     for path in a.real_labels:
-        split = report.setdefault("real_labels_by_fill", {})[Path(path).name] = by_fill(json.loads(Path(path).read_text())["rows"], fills)
+        rows = json.loads(Path(path).read_text()).get("rows")
+        if not isinstance(rows, list):
+            raise SystemExit(f"error: --real-labels {path}: not a benchmarks.real_labels result (no 'rows' list)")
+        split = report.setdefault("real_labels_by_fill", {})[Path(path).name] = by_fill(rows, fills)
         for group, v in split.items():
+            if not v["objects"] or v["sim_omni"] is None:
+                print(f"{Path(path).name}: {group:6s} mugs and bowls {v['objects']:2d}")
+                continue
             print(f"{Path(path).name}: {group:6s} mugs and bowls {v['objects']:2d}  coverage {v['coverage']:.3f}  "
                   f"grasps/view {v['grasps_per_view']:.0f}  sim omni {v['sim_omni']:.3f}")
     report["wall_s"] = time.perf_counter() - t
