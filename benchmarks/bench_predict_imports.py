@@ -61,8 +61,7 @@ def main(argv: list[str] | None = None) -> dict:
               "median_s": walls[len(walls) // 2]}
     from fgcore.artifacts import write_json
 
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    write_json(result, Path(a.out))
+    write_json(result, Path(a.out))  # makes the folder
     print(f"median {result['median_s']:.2f} s; wrote {a.out}")
     return result
 

@@ -92,13 +92,13 @@ def shapenet_profiles(root: Path, synset: str) -> list[tuple[float, float]]:
 def acronym_profiles(root: Path, category: str) -> dict[str, dict]:
     import benchmarks.real_labels as rl
     from fgcore.predict import load_settings
-    from fgcore.sim.calibrate import load_split
+    from fgcore.sim.calibrate import load_split, object_name
 
     spec = load_settings(ROOT / "params.yaml").base.category(category)
     split = load_split()
     out = {}
     for h5 in sorted((root / "grasps").glob(f"{spec.acronym_prefix}_*.h5")):
-        key = "_".join([h5.name.split("_")[0], h5.name.split("_")[1][:8]])
+        key = object_name(h5)
         fill, ratio = bowl_profile(rl.canonical_object(h5, spec, "detect")[0])
         out[key] = {"half": "tune" if key in split["tune"] else "val", "fill": round(fill, 3), "depth_ratio": round(ratio, 3)}
     return out

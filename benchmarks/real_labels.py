@@ -133,12 +133,13 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
     from fgcore.config import rng as make_rng
     from fgcore.predict import ObservedView, predict
     from fgcore.render.render import render_object_views
+    from fgcore.sim.calibrate import object_name
     from fgcore.transforms import invert
 
     spec = settings.base.category(category)
     mesh, T_success, base_rate, up_axis, mesh_src, T_canon_src = canonical_object(h5, spec, up)
     rows = []
-    for view in render_object_views(mesh, views, render_cfg, rng, object_id=h5.stem.split("_")[0] + "_" + h5.stem.split("_")[1][:8],
+    for view in render_object_views(mesh, views, render_cfg, rng, object_id=object_name(h5),
                                     category=category):
         t = time.perf_counter()
         res = predict(ObservedView(view, "given", "given"), category, bundle, settings, rng)
@@ -236,6 +237,7 @@ def main(argv: list[str] | None = None) -> int:
     from fgcore.predict import Bundle, load_settings
     from fgcore.render.config import RenderConfig
     from fgcore.sim import LocalRunner, SimConfig
+    from fgcore.sim.calibrate import load_split, object_name
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bundle", default=str(ROOT / "artifacts"))
@@ -268,10 +270,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: no ACRONYM files under {', '.join(a.roots)} (the real data is not part of the repository)")
         return 2
     if a.split != "all":
-        from fgcore.sim.calibrate import load_split
-
         chosen = set(load_split()[a.split])
-        files = [f for f in files if "_".join([f.name.split("_")[0], f.name.split("_")[1][:8]]) in chosen]
+        files = [f for f in files if object_name(f) in chosen]
     per_cat: dict[str, int] = {}
     bundle = Bundle(Path(a.bundle))
     rows: list[dict] = []
