@@ -293,26 +293,38 @@ def points_in_hand(T_frame_gripper: np.ndarray, width: np.ndarray, points: np.nd
     With points sampled on an object's surface this catches walls thinner than any sampling of
     the gripper (a wall crossing a finger puts surface points inside it); ``tolerance`` lets a
     grasp touch the object that deep, as the simulator's penetration tolerance does.
+
+    Each box is tested axis by axis on (n, P) slices, and the two fingers (which differ only in
+    x) share their y and z tests: the same float32 comparisons as a test of each whole box, so
+    the same answers, 2-3x faster (a predict frame tests ~2,500 grasps against ~5,000 points).
     """
     T = torch.as_tensor(np.asarray(T_frame_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)
     g = spec or active()
     half = torch.as_tensor(0.5 * np.clip(np.asarray(width, np.float64).reshape(-1), 0.0, g.max_width), dtype=torch.float32)
     P = torch.as_tensor(np.asarray(points, np.float64).reshape(-1, 3), dtype=torch.float32)
-    boxes = box_model(0.0, g)
-    sides = [float(np.round((b1[0][0] - b0[0][0]) / (0.5 * g.max_width))) for b0, b1 in zip(boxes, box_model(g.max_width, g))]
+    (palm_lo, palm_hi), (left_lo, left_hi), (right_lo, right_hi) = box_model(0.0, g)
+    assert np.allclose(left_lo[1:], right_lo[1:]) and np.allclose(left_hi[1:], right_hi[1:])  # fingers differ in x only
+
+    def f32(v):
+        return torch.as_tensor(np.asarray(v, np.float64), dtype=torch.float32)
+
+    plo, phi = f32(palm_lo + tolerance), f32(palm_hi - tolerance)
+    flo, fhi = f32(left_lo + tolerance), f32(left_hi - tolerance)  # y and z bounds of both fingers
+    xl = (f32(left_lo[0] + tolerance), f32(left_hi[0] - tolerance))  # left finger x at opening 0, moves by -half
+    xr = (f32(right_lo[0] + tolerance), f32(right_hi[0] - tolerance))  # right finger, moves by +half
     out = np.zeros(len(T), bool)
     with torch.no_grad():
         for s in range(0, len(T), chunk):
             R, t = T[s : s + chunk, :3, :3], T[s : s + chunk, :3, 3]
-            q = torch.einsum("nji,npj->npi", R, P[None] - t[:, None])  # (n, P, 3) gripper frame
-            hit = torch.zeros(len(R), dtype=torch.bool)
-            for (lo, hi), side in zip(boxes, sides):  # side: -1 / +1 fingers move with the opening
-                shift = torch.zeros(len(R), 1, 3)
-                shift[:, 0, 0] = side * half[s : s + chunk]
-                lo_t = torch.as_tensor(lo + tolerance, dtype=torch.float32) + shift
-                hi_t = torch.as_tensor(hi - tolerance, dtype=torch.float32) + shift
-                hit |= ((q > lo_t) & (q < hi_t)).all(dim=2).any(dim=1)
-            out[s : s + chunk] = hit.numpy()
+            q = torch.einsum("nji,npj->inp", R, P[None] - t[:, None])  # (3, n, P) gripper frame
+            x, y, z = q[0], q[1], q[2]
+            h = half[s : s + chunk, None]
+            palm = (x > plo[0]) & (x < phi[0]) & (y > plo[1]) & (y < phi[1]) & (z > plo[2]) & (z < phi[2])
+            fingers_yz = (y > flo[1]) & (y < fhi[1]) & (z > flo[2]) & (z < fhi[2])
+            # the box test compares x with (bound + shift) rounded to float32, as here
+            left = (x > xl[0] - h) & (x < xl[1] - h)
+            right = (x > xr[0] + h) & (x < xr[1] + h)
+            out[s : s + chunk] = (palm | (fingers_yz & (left | right))).any(dim=1).numpy()
     return out
 
 

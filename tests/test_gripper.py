@@ -90,6 +90,38 @@ def test_points_in_hand_known_answers():
     assert not g.points_in_hand(T, w, wall_beyond)[0]
 
 
+def _points_in_hand_reference(T, width, points, tolerance):
+    """Each grasp's points in its frame, tested against each whole box of ``box_model(w)``."""
+    out = []
+    for Ti, wi in zip(T, width):
+        q = (points - Ti[:3, 3]) @ Ti[:3, :3]
+        out.append(any(((q > lo + tolerance) & (q < hi - tolerance)).all(axis=1).any()
+                       for lo, hi in gripper.box_model(min(wi, gripper.MAX_WIDTH))))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("tolerance", [0.0, 0.002, -0.001])
+def test_points_in_hand_matches_a_box_by_box_test(tolerance):
+    """The axis-by-axis test gives the answers of testing every box of every grasp in turn, on
+    hands placed around a sphere of points (about half of them hit)."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(3000, 3))
+    points = 0.05 * d / np.linalg.norm(d, axis=1, keepdims=True)
+    n = 300
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = Rotation.random(n, random_state=4).as_matrix()
+    c = rng.normal(size=(n, 3))
+    c *= rng.uniform(0.03, 0.08, (n, 1)) / np.linalg.norm(c, axis=1, keepdims=True)
+    T[:, :3, 3] = c - T[:, :3, 2] * 0.1034  # contact midpoint near the sphere
+    w = rng.uniform(0.0, 0.09, n)  # beyond the stroke too (clipped)
+    fast = gripper.points_in_hand(T, w, points, tolerance, chunk=37)
+    ref = _points_in_hand_reference(T, np.clip(w, 0.0, gripper.MAX_WIDTH), points, tolerance)
+    assert 0.2 < fast.mean() < 0.95
+    np.testing.assert_array_equal(fast, ref)  # float32 there, float64 here: no point lies on a face
+
+
 def test_presets_are_valid_and_the_default_is_the_franka_hand():
     for spec in gripper.PRESETS.values():
         spec.validate()

@@ -12,8 +12,10 @@ cluster; ``make_runner`` is the one place that chooses between them (``$FUNCGRAS
 
 from __future__ import annotations
 
+import atexit
 import logging
 import multiprocessing as mp
+import multiprocessing.pool
 import os
 from collections import Counter
 from dataclasses import dataclass
@@ -91,8 +93,41 @@ class SerialRunner:
         return [run_batch(b) for b in tqdm(batches, desc="grasp trials", unit="batch", disable=not progress)]
 
 
+_POOLS: dict[tuple[int, int], "mp.pool.Pool"] = {}
+"""The worker pools of this process, by (process id, processes): started on first use and kept
+for every later ``LocalRunner.run`` (a forked child never reuses its parent's)."""
+
+
+def worker_pool(processes: int) -> "mp.pool.Pool":
+    """This process's pool of ``processes`` forked trial workers, started on first use and reused.
+
+    Starting a pool (fork, then each worker's pybullet client and hand on its first batch) cost
+    0.2-0.5 s per ``run_trials`` call, which a predict frame (filter, then verification) and each
+    transfer target paid twice. A batch carries everything a trial depends on (object, config,
+    gravity), so a worker's verdicts do not depend on what it ran before (``_simulator``)."""
+    key = (os.getpid(), processes)
+    pool = _POOLS.get(key)
+    if pool is None:
+        pool = mp.get_context("fork").Pool(processes, initializer=_init_worker)
+        _POOLS[key] = pool
+    return pool
+
+
+def close_pools() -> None:
+    """Stop this process's worker pools (at exit; a later ``LocalRunner.run`` starts a new one)."""
+    for key in [k for k in _POOLS if k[0] == os.getpid()]:
+        pool = _POOLS.pop(key)
+        pool.terminate()
+        pool.join()
+
+
+atexit.register(close_pools)
+
+
 class LocalRunner:
-    """Runs batches across ``processes`` local worker processes (fork), results in order."""
+    """Runs batches across ``processes`` local worker processes (fork), results in order.
+
+    The workers are this process's shared ``worker_pool(processes)``, kept between calls."""
 
     def __init__(self, processes: int = 2) -> None:
         if processes < 1:
@@ -102,10 +137,8 @@ class LocalRunner:
     def run(self, batches: Sequence[TrialBatch], progress: bool = True) -> list[list[TrialResult]]:
         if self.processes == 1 or len(batches) <= 1:
             return SerialRunner().run(batches, progress)
-        ctx = mp.get_context("fork")
-        with ctx.Pool(min(self.processes, len(batches)), initializer=_init_worker) as pool:
-            it = pool.imap(run_batch, batches, chunksize=1)
-            return list(tqdm(it, total=len(batches), desc="grasp trials", unit="batch", disable=not progress))
+        it = worker_pool(self.processes).imap(run_batch, batches, chunksize=1)
+        return list(tqdm(it, total=len(batches), desc="grasp trials", unit="batch", disable=not progress))
 
 
 RUNNER_ENV = "FUNCGRASP_RUNNER"

@@ -131,6 +131,12 @@ class GraspSimulator:
             p.changeDynamics(tmp, -1, collisionMargin=config.collision_margin)
             p.removeBody(tmp)
         self._build()
+        # Rebuild once now, so the first trial starts in the same world as every later one: built
+        # here the object is created before the hand, rebuilt after it, and Bullet's results
+        # depend on that order (a trial's width changed by 0.4 mm, measured 22 Dec 2026), which
+        # made a verdict depend on whether its trial was the first of its worker
+        self._stepped = True
+        self._fresh()
 
     def _build(self, hand: bool = True) -> None:
         """Create the object body, the hand parked at z = 10 m (``hand``: load it, else reset the

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 import trimesh
@@ -76,6 +78,30 @@ def test_concave_object_verdicts_do_not_depend_on_trial_order():
     assert len({r for r, _ in fwd}) > 1  # a mix of verdicts, not one trivial answer
 
 
+def test_first_trial_of_a_simulator_equals_a_later_one():
+    """A new simulator's first trial runs in the same world as every later one (its bodies are
+    rebuilt once when it is made): on this compound mug, trial 33 closed 0.07 mm wider as the
+    first trial than after others before (22 Dec 2026), so a verdict depended on being the first
+    trial of its worker."""
+    from fgcore.dataset.procedural import mug
+    from fgcore.labelling.antipodal import sample_antipodal
+    from fgcore.sim.runner import object_spec
+    from fgcore.sim.world import GraspSimulator
+
+    mesh = mug(np.random.default_rng(3)).mesh
+    T, _ = sample_antipodal(mesh, 80, np.random.default_rng(0))
+    T = T[:40]
+    spec = object_spec(mesh, CFG)
+    sim = GraspSimulator(spec, CFG)
+    in_turn = [(r.reason, r.width) for r in (sim.trial(t) for t in T)]
+    sim.close()
+    for i in range(26, 40):
+        sim = GraspSimulator(spec, CFG)
+        r = sim.trial(T[i])
+        sim.close()
+        assert (r.reason, r.width) == in_turn[i], i
+
+
 def test_roll_180_same_verdict(box, cylinder):
     T = np.concatenate([top_grasp(0.05), top_grasp(0.05, x=0.09), top_grasp(0.05, depth=0.0)])
     for mesh in (box, cylinder):
@@ -94,6 +120,22 @@ def test_same_trial_twice_same_verdict_any_batching(box):
     assert key(serial) == key(pooled) and key(serial[:6]) == key(serial[6:])
     np.testing.assert_array_equal([r.width for r in serial], [r.width for r in pooled])
     assert len({r.reason for r in serial}) >= 2  # the poses exercise more than one outcome
+
+
+def test_local_runner_keeps_its_worker_pool_between_calls(box):
+    """Later calls reuse the process's pool (no new fork per call) with the same verdicts; the
+    pool is keyed by process id, so a forked child would start its own; close_pools stops it."""
+    from fgcore.sim import runner as R
+
+    T = np.concatenate([top_grasp(0.05, x=x) for x in (-0.02, 0.0, 0.02, 0.2)])
+    first = run_trials(box, T, None, CFG, LocalRunner(processes=2), batch_size=1, progress=False)
+    pool = R._POOLS[(os.getpid(), 2)]
+    second = run_trials(box, T[::-1].copy(), None, CFG, LocalRunner(processes=2), batch_size=2, progress=False)[::-1]
+    assert R._POOLS[(os.getpid(), 2)] is pool and R.worker_pool(2) is pool
+    assert [(r.success, r.reason) for r in first] == [(r.success, r.reason) for r in second]
+    assert [r.reason for r in first] == [r.reason for r in run(box, T)]  # as in this process
+    R.close_pools()
+    assert (os.getpid(), 2) not in R._POOLS and R.worker_pool(2) is not pool
 
 
 def test_nan_and_non_orthonormal_poses_rejected_and_counted(box):
