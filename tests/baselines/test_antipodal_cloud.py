@@ -33,3 +33,43 @@ def test_grasps_close_across_the_cylinder_above_the_table():
 def test_too_few_points_gives_nothing():
     T, w, s = sample_antipodal_cloud(np.zeros((5, 3)), np.ones(3), np.zeros(3), np.array([0, 0, 1.0]), AntipodalCloudConfig(), np.random.default_rng(0))
     assert len(T) == len(w) == len(s) == 0
+
+
+def visible_mug(seed=3):
+    """The camera-facing half (+x, camera at +x) of a procedural mug's surface, ~6,000 points."""
+    from fgcore.dataset.procedural import mug
+
+    m = mug(np.random.default_rng(seed)).mesh
+    pts = m.sample(12000, seed=seed)
+    pts = pts - [0.0, 0.0, m.bounds[0, 2]]  # standing on z = 0
+    return pts[pts[:, 0] > 0.0]
+
+
+def test_screen_changes_nothing_but_the_work():
+    """The vectorised screen only drops candidates the exact per-candidate test drops too: the
+    output equals testing every candidate in turn, bit for bit, and the screen marks most."""
+    import fgcore.baselines.antipodal_cloud as A
+
+    cam = np.array([0.6, 0.0, 0.4])
+    cfg = AntipodalCloudConfig(n_candidates=800)
+    for pts in (visible_cylinder(), visible_mug()):
+        args = (pts, cam, np.zeros(3), np.array([0, 0, 1.0]), cfg)
+        fast = sample_antipodal_cloud(*args, np.random.default_rng(1))
+        screen = A._surely_rejected
+        try:
+            A._surely_rejected = lambda p, T0, c: np.zeros(len(T0), bool)  # every candidate tested in turn
+            slow = sample_antipodal_cloud(*args, np.random.default_rng(1))
+        finally:
+            A._surely_rejected = screen
+        assert len(slow[0]) > 0
+        for a, b in zip(fast, slow):
+            np.testing.assert_array_equal(a, b)
+        rng = np.random.default_rng(2)
+        T0 = gripper.grasp_pose(pts[rng.integers(0, len(pts), 300)], rng.normal(size=(300, 3)), rng.normal(size=(300, 3)),
+                                np.full(300, gripper.MAX_WIDTH))
+        marked = screen(pts, T0, cfg)
+        assert marked.mean() > 0.3  # random hands: most collide with the cloud
+        tree = A.cKDTree(pts)
+        for i in np.flatnonzero(marked):  # every marked candidate is one the exact test drops
+            assert A._candidate(i, T0, pts, np.zeros_like(pts), tree, np.zeros(3), np.array([0, 0, 1.0]),
+                                gripper.box_surface_points(gripper.MAX_WIDTH), cfg) is None
