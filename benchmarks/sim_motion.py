@@ -51,7 +51,7 @@ def load_rows(dump: Path, objects) -> dict[str, np.ndarray]:
     for f in files:
         obj = by_name.get(f.stem)
         if obj is None:
-            raise SystemExit(f"error: --dump {f}: no ACRONYM object of that name under --roots")
+            raise SystemExit(f"error: --dump {f}: not a tuning object under --roots (this diagnostic reads tuning objects only)")
         d = np.load(f, allow_pickle=True)
         idx = np.asarray(d["index"], int)
         with h5py.File(obj.path, "r") as h5:
@@ -101,8 +101,7 @@ def group_summary(r: dict[str, np.ndarray]) -> dict:
                                                                      "flex_closing_angular", "flex_shaking_angular")}
     ok = np.isfinite(r["closing"]) & np.isfinite(r["flex_closing"])
     out["spearman_closing_ours_vs_flex"] = round(float(spearmanr(r["closing"][ok], r["flex_closing"][ok])[0]), 4) if ok.sum() > 2 else None
-    held = sim
-    out["auc_for_flex_failure_among_held"] = {k: auc(r[k][held], ~flex[held]) for k in ("shaking", "closing", "width")}
+    out["auc_for_flex_failure_among_held"] = {k: auc(r[k][sim], ~flex[sim]) for k in ("shaking", "closing", "width")}
     out["held_and_shaking_below"] = {}
     for t in THRESHOLDS:
         pred = sim & (np.nan_to_num(r["shaking"], nan=np.inf) < t)
@@ -144,8 +143,6 @@ def main(argv: list[str] | None = None) -> dict:
     objects = find_objects([Path(r) for r in a.roots])
     tune = select(objects, load_split(), "tune")
     r = load_rows(dump, tune)
-    if set(r["object"]) - {o.name for o in tune}:
-        raise SystemExit("error: --dump holds validation objects; this diagnostic reads tuning objects only")
     report: dict = {"benchmark": "sim_motion", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "dump": str(dump),
                     "objects": int(len(set(r["object"]))), "groups": {}, "mass_vs_flex_success": {}}
     for cat in sorted(set(r["category"])):

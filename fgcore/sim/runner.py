@@ -101,9 +101,10 @@ for every later ``LocalRunner.run`` (a forked child never reuses its parent's)."
 def worker_pool(processes: int) -> "mp.pool.Pool":
     """This process's pool of ``processes`` forked trial workers, started on first use and reused.
 
-    Starting a pool (fork, then each worker's pybullet client and hand on its first batch) cost
-    0.2-0.5 s per ``run_trials`` call, which a predict frame (filter, then verification) and each
-    transfer target paid twice. A batch carries everything a trial depends on (object, config,
+    Starting a pool (fork, then each worker's pybullet client and hand on its first batch) was
+    paid by every ``run_trials`` call, twice per predict frame (filter, then verification) and per
+    transfer target: a bottle frame's 50 verification trials took 0.52-0.65 s with a new pool,
+    0.37-0.45 s with the kept one (22 Dec 2026, one-off timing in a warm process). A batch carries everything a trial depends on (object, config,
     gravity), so a worker's verdicts do not depend on what it ran before (``_simulator``)."""
     key = (os.getpid(), processes)
     pool = _POOLS.get(key)

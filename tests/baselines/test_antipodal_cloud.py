@@ -45,7 +45,7 @@ def visible_mug(seed=3):
     return pts[pts[:, 0] > 0.0]
 
 
-def test_screen_changes_nothing_but_the_work():
+def test_screen_changes_nothing_but_the_work(monkeypatch):
     """The vectorised screen only drops candidates the exact per-candidate test drops too: the
     output equals testing every candidate in turn, bit for bit, and the screen marks most."""
     import fgcore.baselines.antipodal_cloud as A
@@ -55,19 +55,16 @@ def test_screen_changes_nothing_but_the_work():
     for pts in (visible_cylinder(), visible_mug()):
         args = (pts, cam, np.zeros(3), np.array([0, 0, 1.0]), cfg)
         fast = sample_antipodal_cloud(*args, np.random.default_rng(1))
-        screen = A._surely_rejected
-        try:
-            A._surely_rejected = lambda p, T0, c: np.zeros(len(T0), bool)  # every candidate tested in turn
+        with monkeypatch.context() as m:
+            m.setattr(A, "_surely_rejected", lambda p, T0, c: np.zeros(len(T0), bool))  # every candidate tested in turn
             slow = sample_antipodal_cloud(*args, np.random.default_rng(1))
-        finally:
-            A._surely_rejected = screen
         assert len(slow[0]) > 0
         for a, b in zip(fast, slow):
             np.testing.assert_array_equal(a, b)
         rng = np.random.default_rng(2)
         T0 = gripper.grasp_pose(pts[rng.integers(0, len(pts), 300)], rng.normal(size=(300, 3)), rng.normal(size=(300, 3)),
                                 np.full(300, gripper.MAX_WIDTH))
-        marked = screen(pts, T0, cfg)
+        marked = A._surely_rejected(pts, T0, cfg)
         assert marked.mean() > 0.3  # random hands: most collide with the cloud
         tree = A.cKDTree(pts)
         for i in np.flatnonzero(marked):  # every marked candidate is one the exact test drops

@@ -56,5 +56,5 @@ def test_mass_correlation_and_bad_dump(tmp_path):
     with pytest.raises(SystemExit, match="no <object>.npz"):
         load_rows(tmp_path, objs)
     np.savez(tmp_path / "Mug_bbbbbbbb.npz", index=np.zeros(1, int))
-    with pytest.raises(SystemExit, match="Mug_bbbbbbbb"):
+    with pytest.raises(SystemExit, match="Mug_bbbbbbbb.*not a tuning object"):
         load_rows(tmp_path, objs)
