@@ -305,7 +305,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
     penetration_tolerance: -0.002  # m; negative = the hand must clear the completed surface and the observed points by 2 mm (the simulator's parts bulge into cavities)
     observed_points: 4096   # observed depth points (the view's cloud, estimated frame) the open hand must also clear; 0 = off (paper)
     contact_cone_deg: 45.0
-    collision_rolls_deg: []
+    collision_rolls_deg: [45, -45, 90, -90]  # colliding grasps retried rolled about their closing axis (first free kept; docs/nsgf.md, 22 Dec)
   baselines: true
 evaluate:                   # simulation on the true meshes (fgcore/evaluation)
   max_scored: 40            # grasps scored per object and method (uniform sample + the best); 0 = all

@@ -121,7 +121,8 @@ class TransferConfig:
     targets: TargetConfig = field(default_factory=lambda: TargetConfig(n_surface=0))
     """How fine-tuning targets are built from the transferred grasps and their verdicts
     (``n_surface`` > 0 also labels that many uniform surface points, invalid unless near a survivor)."""
-    infer: InferConfig = field(default_factory=lambda: InferConfig(pregrasp_margin=0.08, penetration_tolerance=-0.002))
+    infer: InferConfig = field(default_factory=lambda: InferConfig(pregrasp_margin=0.08, penetration_tolerance=-0.002,
+                                                                  collision_rolls_deg=(45.0, -45.0, 90.0, -90.0)))
     """Dense inference on the target (paper: 5k points), the hand checked fully open and 2 mm clear
     of the completed surface and the observed points (``InferConfig.penetration_tolerance``)."""
     baselines: bool = True
