@@ -77,6 +77,22 @@ def bench(threads: int, repeats: int, fit_iterations: int) -> dict:
     cfg = InferConfig()
     bounds = mesh.bounds + np.array([[-0.01], [0.01]])
     out["collision_check_2k_ms"] = _median_ms(lambda: gripper_collisions(T, np.full(k, 0.06), field.occupancy, -0.06, cfg, bounds=bounds), max(3, repeats // 4))
+    # as inference calls it: 4,800 grasps around a cylinder standing on the table (about half reach
+    # below it), the surface-point test included (4,096 points)
+    stand = trimesh.creation.cylinder(radius=0.035, height=0.16, sections=64)
+    stand.apply_translation([0.0, 0.0, 0.08])
+    sfield = GridField.from_mesh(stand, 64)
+    rng = np.random.default_rng(4)
+    sp, sn = sample_surface(stand, 4800, rng, np.float64)
+    sb = -sn + 0.2 * rng.normal(size=sn.shape)
+    sb /= np.linalg.norm(sb, axis=1, keepdims=True)
+    Ts = gripper.grasp_pose(sp, rng.normal(size=(4800, 3)), sb, np.full(4800, 0.07))
+    ws = rng.uniform(0.02, 0.08, 4800)
+    surf, _ = sample_surface(stand, 4096, np.random.default_rng(5), np.float32)
+    scfg = InferConfig(penetration_tolerance=-0.002)
+    sbounds = stand.bounds + np.array([[-0.01], [0.01]])
+    out["collision_check_table_surface_4800_ms"] = _median_ms(
+        lambda: gripper_collisions(Ts, ws, sfield.occupancy, 0.0, scfg, bounds=sbounds, surface=surf), max(3, repeats // 4))
     out["infer_grasps_total_5k_ms_untrained"] = _median_ms(
         lambda: infer_grasps(model, mesh, field.features, field.occupancy, field.confidence, cfg, np.random.default_rng(3)), max(3, repeats // 4)
     )

@@ -107,6 +107,46 @@ def as_table_plane(table) -> np.ndarray | None:
     return t / np.linalg.norm(t[:3])
 
 
+TABLE_BAND = 1e-5
+"""Half-width (m, grown by 1e-5 per metre of the pose's distance from the origin) of the band
+around the table threshold inside which ``gripper_collisions`` tests every gripper point in float32
+instead of deciding from the box corners in float64 (their rounding differs by < 1e-6 m)."""
+
+
+def box_corners_with_sides(spec: gripper.GripperSpec | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The 24 corners of ``gripper.box_model(0)`` (palm, left, right finger) and their finger side:
+    (24, 3) gripper-frame points, (24,) side (0, -1, +1), moved as ``box_points_with_sides``' points
+    (``corner + side * w / 2 * e_x`` at opening w)."""
+    out = []
+    for lo, hi in gripper.box_model(0.0, spec):
+        out.append(np.array([[(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]] for i in (0, 1) for j in (0, 1) for k in (0, 1)]))
+    return np.concatenate(out), np.repeat([0.0, -1.0, 1.0], 8)
+
+
+def table_margin(T_obj_gripper: np.ndarray, half: np.ndarray, plane: np.ndarray) -> np.ndarray:
+    """(N,) float64 min over the box model's corners of n . p - d for (N, 4, 4) poses at (N,) half
+    openings (m) against a plane [n, d]: the box points are a grid that includes the corners, and a
+    linear function's minimum over a box is at a corner, so this is the minimum over every gripper
+    point of ``box_points_with_sides`` (exactly, up to float rounding)."""
+    c, side = box_corners_with_sides()
+    T = np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4)
+    u = np.einsum("nij,i->nj", T[:, :3, :3], plane[:3])  # R^T n: the plane normal in each gripper frame
+    v = u @ c.T + (side[None, :] * (np.asarray(half, np.float64).reshape(-1, 1) * u[:, :1]))
+    return v.min(axis=1) + T[:, :3, 3] @ plane[:3] - plane[3]
+
+
+def hand_points(R: torch.Tensor, t: torch.Tensor, half: torch.Tensor, P0: torch.Tensor, S: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Box-model points of k grasps: R (k, 3, 3), t (k, 3), half (k,) opening / 2, P0 (M, 3) points
+    at opening 0 with sides S (M,) -> x, y, z (k, M) float32 coordinates in the poses' frame.
+
+    Element by element (no matrix product), so a grasp's points, and so its verdicts, are the
+    same bits whichever other grasps share its batch (a batched einsum rounds differently with
+    the batch's size)."""
+    lx = P0[None, :, 0] + S[None, :] * half[:, None]
+    ly, lz = P0[None, :, 1], P0[None, :, 2]
+    return tuple(R[:, i, 0, None] * lx + R[:, i, 1, None] * ly + R[:, i, 2, None] * lz + t[:, i, None] for i in range(3))
+
+
 def gripper_collisions(
     T_obj_gripper: np.ndarray, width: np.ndarray, occupancy_fn: PointFn, table, cfg: InferConfig, chunk: int = 256,
     bounds: np.ndarray | None = None, surface: np.ndarray | None = None,
@@ -119,6 +159,8 @@ def gripper_collisions(
     pre-grasp opening min(width + margin, MAX_WIDTH).
     table : the table in the object frame (``as_table_plane``: a height z, a (4,) plane [n, d],
         or None for no table); a gripper point collides with it where n . p < d + clearance.
+        Decided from the 24 box corners (``table_margin``) except within ``TABLE_BAND`` of the
+        threshold, where every gripper point is tested.
     bounds : (2, 3) box outside which occupancy is known to be 0 (e.g. the mesh bounds): points
         outside it are not queried (same answer, much faster).
     surface : (P, 3) object surface points; a grasp whose boxes contain one deeper than
@@ -127,8 +169,12 @@ def gripper_collisions(
     Returns
     -------
     hit_object, hit_table : (N,) bool (a grasp under the table is not also tested on the object).
+    A grasp's box-point and table verdicts depend on that grasp alone, not on the others in the
+    call or ``chunk`` (``hand_points``); the surface test is ``gripper.points_in_hand``'s, whose
+    batched einsum may round a point exactly on a box face either way.
     """
-    T = torch.tensor(np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4), dtype=torch.float32)
+    T64 = np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4)
+    T = torch.tensor(T64, dtype=torch.float32)
     w_open = np.minimum(np.asarray(width, np.float64).reshape(-1) + cfg.pregrasp_margin, gripper.MAX_WIDTH)
     p0, side = gripper.box_points_with_sides(cfg.collision_spacing)
     P0 = torch.as_tensor(p0, dtype=torch.float32)
@@ -136,38 +182,44 @@ def gripper_collisions(
     half = torch.as_tensor(0.5 * w_open, dtype=torch.float32)
     hit_obj = np.zeros(len(T), bool)
     hit_tab = np.zeros(len(T), bool)
+    unsure = np.zeros(len(T), bool)
     plane = as_table_plane(table)
     if plane is not None:
+        level = plane[3] + cfg.table_clearance
+        m = table_margin(T64, 0.5 * w_open, np.array([*plane[:3], level]))
+        band = TABLE_BAND * (1.0 + np.abs(T64[:, :3, 3]).max(axis=1))
+        hit_tab, unsure = m < -band, np.abs(m) <= band
         n_tab = torch.as_tensor(plane[:3], dtype=torch.float32)
     lo = hi = None
     if bounds is not None:
         lo, hi = (torch.as_tensor(np.asarray(bounds, np.float64)[i], dtype=torch.float32) for i in (0, 1))
+    todo_all = np.nonzero(~hit_tab)[0]
     with torch.no_grad():
-        for s in range(0, len(T), chunk):
-            R, t = T[s : s + chunk, :3, :3], T[s : s + chunk, :3, 3]
-            world = torch.einsum("nij,mj->nmi", R, P0) + t[:, None, :]
-            world = world + S[None, :, None] * (half[s : s + chunk, None] * R[:, :, 0])[:, None, :]
-            if plane is not None:
-                tab = ((world @ n_tab) < plane[3] + cfg.table_clearance).any(dim=1)
-            else:
-                tab = torch.zeros(len(R), dtype=torch.bool)
-            hit_tab[s : s + chunk] = tab.numpy()
-            todo = torch.nonzero(~tab)[:, 0]
-            if len(todo):
-                q = world[todo].reshape(-1, 3)
-                gi = torch.arange(len(todo)).repeat_interleave(world.shape[1])
-                if lo is not None:
-                    near = ((q >= lo) & (q <= hi)).all(dim=1)
-                    q, gi = q[near], gi[near]
-                hit = torch.zeros(len(todo), dtype=torch.bool)
-                if len(q):
-                    hit[gi[occupancy_fn(q) > cfg.collision_level]] = True
-                hit_obj[s + todo.numpy()] = hit.numpy()
+        for s in range(0, len(todo_all), chunk):
+            rows = todo_all[s : s + chunk]
+            r = torch.as_tensor(rows)
+            x, y, z = hand_points(T[r, :3, :3], T[r, :3, 3], half[r], P0, S)
+            if unsure[rows].any():
+                tab = ((x * n_tab[0] + y * n_tab[1] + z * n_tab[2]) < level).any(dim=1).numpy() & unsure[rows]
+                hit_tab[rows[tab]] = True
+                keep = torch.as_tensor(~tab)
+                rows, x, y, z = rows[~tab], x[keep], y[keep], z[keep]
+            if not len(rows):
+                continue
+            near = torch.ones(x.shape, dtype=torch.bool)
+            if lo is not None:
+                near = (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])
+            gi, pj = torch.nonzero(near, as_tuple=True)
+            if len(gi):
+                q = torch.stack([x[gi, pj], y[gi, pj], z[gi, pj]], dim=1)
+                hit = torch.zeros(len(rows), dtype=torch.bool)
+                hit[gi[occupancy_fn(q) > cfg.collision_level]] = True
+                hit_obj[rows] = hit.numpy()
     if surface is not None and len(surface):
         free = ~(hit_obj | hit_tab)
         if free.any():
             idx = np.nonzero(free)[0]
-            hit_obj[idx] = gripper.points_in_hand(np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4)[idx], w_open[idx], surface, cfg.penetration_tolerance)
+            hit_obj[idx] = gripper.points_in_hand(T64[idx], w_open[idx], surface, cfg.penetration_tolerance)
     return hit_obj, hit_tab
 
 

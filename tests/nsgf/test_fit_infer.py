@@ -209,3 +209,52 @@ def test_observed_sample_is_seeded_and_never_draws_when_it_keeps_all():
     s1, s2 = observed_sample(pts, 10, np.random.default_rng(2)), observed_sample(pts, 10, np.random.default_rng(2))
     assert s1.shape == (10, 3) and np.array_equal(s1, s2)
     assert observed_sample(None, 10, rng).shape == (0, 3) and observed_sample(pts, 0, rng).shape == (0, 3)
+
+
+def _random_poses(n, seed, spread=0.08):
+    """(n, 4, 4) grasps around the cylinder in random directions, (n,) openings."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    T = np.tile(np.eye(4), (n, 1, 1))
+    T[:, :3, :3] = Rotation.from_quat(rng.normal(size=(n, 4))).as_matrix()
+    T[:, :3, 3] = rng.uniform(-spread, spread, (n, 3))
+    return T, rng.uniform(0.0, gripper.MAX_WIDTH, n)
+
+
+def test_table_margin_is_the_lowest_box_point():
+    from fgcore.nsgf.infer import table_margin
+
+    T, w = _random_poses(300, 0)
+    rng = np.random.default_rng(1)
+    n = rng.normal(size=3)
+    plane = np.array([*(n / np.linalg.norm(n)), -0.02])
+    pts = gripper.box_points_at(T, w, spacing=0.008)  # (N, M, 3), the grid the collision check uses
+    want = (pts @ plane[:3]).min(axis=1) - plane[3]
+    assert np.allclose(table_margin(T, 0.5 * w, plane), want, atol=1e-12)
+
+
+def test_collision_verdicts_depend_on_each_grasp_alone():
+    # the same grasps in another order, a subset, or other chunk sizes get the same verdicts, and the
+    # table verdicts are those of testing every gripper point, also for grasps whose lowest point is
+    # within float rounding of the table (where the corner shortcut hands over to the point test)
+    from fgcore.nsgf.infer import hand_points, table_margin
+
+    T, w = _random_poses(600, 2)
+    cfg = InferConfig()
+    w_open = np.minimum(w + cfg.pregrasp_margin, gripper.MAX_WIDTH)
+    m = table_margin(T, 0.5 * w_open, np.array([0.0, 0.0, 1.0, -H_CYL / 2]))
+    T[:100, 2, 3] -= m[:100] + np.random.default_rng(3).uniform(-2e-6, 2e-6, 100)  # lowest point at the table +-2 um
+    args = (FIELD.occupancy, -H_CYL / 2, cfg)
+    bounds = np.array([[-0.04, -0.04, -0.07], [0.04, 0.04, 0.07]])
+    obj, tab = gripper_collisions(T, w, *args, bounds=bounds)
+    assert 50 < obj.sum() < 550 and 50 < tab.sum() < 550
+    perm = np.random.default_rng(4).permutation(600)[:400]
+    for chunk in (1, 7, 256):
+        o2, t2 = gripper_collisions(T[perm], w[perm], *args, chunk=chunk, bounds=bounds)
+        assert np.array_equal(o2, obj[perm]) and np.array_equal(t2, tab[perm])
+    P0, S = (torch.as_tensor(a, dtype=torch.float32) for a in gripper.box_points_with_sides(cfg.collision_spacing))
+    Tt = torch.as_tensor(T, dtype=torch.float32)
+    _, _, z = hand_points(Tt[:, :3, :3], Tt[:, :3, 3], torch.as_tensor(0.5 * w_open, dtype=torch.float32), P0, S)
+    every_point = (z < -H_CYL / 2).any(dim=1).numpy()
+    assert np.array_equal(tab, every_point) and 0 < every_point[:100].sum() < 100
