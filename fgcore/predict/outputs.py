@@ -75,9 +75,13 @@ def format_summary(s: dict) -> str:
     return "\n".join(lines)
 
 
-def save_best_png(path: str | Path, result: PredictResult, n_best: int = 10) -> Path:
+def save_best_png(path: str | Path, result: PredictResult, n_best: int = 10, max_faces: int = 6000, max_points: int = 4000) -> Path:
     """PNG: the completed mesh with the best ``n_best`` grasps (green, the best thicker) over the
-    whole input cloud (object blue, rest grey), world frame (table z = 0, z up), two views."""
+    whole input cloud (object blue, rest grey), world frame (table z = 0, z up), two views.
+
+    At most ``max_faces`` of the mesh's faces (every k-th: fewer leave visible holes) and
+    ``max_points`` of each cloud are drawn (evenly spread): matplotlib's 3D drawing cost grows with
+    them, and it is part of every frame."""
     view = result.observed.view
     Twc = view.T_world_cam
     obj = tf.apply(Twc, view.partial_cloud().astype(np.float64))
@@ -100,9 +104,9 @@ def save_best_png(path: str | Path, result: PredictResult, n_best: int = 10) -> 
     allp = np.concatenate(pts)
     for i, (elev, azim) in enumerate(((30, -60), (65, 30))):
         ax = fig.add_subplot(1, 2, i + 1, projection="3d")
-        plots.draw_points(ax, rest, color=(0.6, 0.6, 0.6, 0.35), size=0.5, max_points=8000)
-        plots.draw_mesh(ax, mesh, color=(0.4, 0.75, 0.45, 0.55))
-        plots.draw_points(ax, obj, color=(0.2, 0.45, 1.0, 0.8), size=0.8, max_points=8000)
+        plots.draw_points(ax, rest, color=(0.6, 0.6, 0.6, 0.35), size=0.5, max_points=max_points)
+        plots.draw_mesh(ax, mesh, color=(0.4, 0.75, 0.45, 0.55), max_faces=max_faces)
+        plots.draw_points(ax, obj, color=(0.2, 0.45, 1.0, 0.8), size=0.8, max_points=max_points)
         if len(Tw) > 1:
             plots.draw_grippers(ax, Tw[1:], w[1 : len(Tw)], colors=[(0.1, 0.6, 0.1, 1.0)] * (len(Tw) - 1), linewidth=0.8)
         if len(Tw):
