@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+import fgcore  # noqa: F401  before any test module imports numpy: the SIMD pin (fgcore.PINNED_SIMD) holds in the test process as in the stages
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
