@@ -31,6 +31,10 @@ from fgcore.nsgf.width import refine_width
 PointFn = Callable[[torch.Tensor], torch.Tensor]
 
 
+REAIM_SETS = ("off_cone", "object")
+"""The rejections ``InferConfig.reaim`` may name."""
+
+
 @dataclass(frozen=True)
 class InferConfig:
     """NSGF inference settings."""
@@ -78,6 +82,13 @@ class InferConfig:
     """Drop grasps whose closing axis is more than this from the surface normal at either contact
     (deg; ``nsgf.surface.contact_angles`` on the mesh inferred on): outside the friction cone
     they slip. 45 = atan(1.0), the simulator's friction (``sim.friction``); 90 = off."""
+    reaim: tuple[str, ...] = ()
+    """Rejected grasps tried again with their closing axis along the inward normal of their queried
+    point (``reaim_along_normal``: the left contact stays, the approach is turned perpendicular to
+    the new axis, the width searched again on the occupancy), then checked for collisions (with the
+    roll search) and the friction cone as any grasp, and kept if they pass. Which rejections:
+    ``off_cone`` (collision-free but outside the cone), ``object`` (colliding with the object after
+    the roll search; table hits stay dropped). () = dropped, as the paper does (it has no cone test)."""
 
     def validate(self) -> None:
         check(self.n_points >= 1, "n_points", "must be >= 1")
@@ -92,6 +103,9 @@ class InferConfig:
         check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
         check(all(-180 < r < 180 and r != 0 for r in self.collision_rolls_deg), "collision_rolls_deg",
               "angles must be non-zero and within (-180, 180) degrees")
+        bad = [r for r in self.reaim if r not in REAIM_SETS]
+        check(not bad and len(set(self.reaim)) == len(self.reaim), "reaim",
+              f"expected distinct names from {list(REAIM_SETS)}, got {list(self.reaim)}")
 
 
 def as_table_plane(table) -> np.ndarray | None:
@@ -258,6 +272,44 @@ def roll_free(T: np.ndarray, width: np.ndarray, hit: np.ndarray, rolls_deg, coll
     return T, hit, used
 
 
+def reaim_along_normal(p: np.ndarray, approach: np.ndarray, normal: np.ndarray, width: np.ndarray, occupancy_fn: PointFn,
+                       cfg: InferConfig, collide, cone_fn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Re-aim rejected grasps along the surface normal of their left contact.
+
+    p : (M, 3) left contacts (queried surface points, object frame m), approach : (M, 3) their
+    predicted approaches, normal : (M, 3) outward unit face normals at p, width : (M,) their widths
+    (m; the search takes the surface exit nearest to it). The new closing axis is
+    b = -normal (into the object; an antipodal grasp of a locally flat or convex surface), the
+    approach is ``approach`` orthogonalised against it (``gripper.grasp_pose``), the width is
+    searched along b on the occupancy (``refine_width``). ``collide(T, w)`` -> (poses, (M,) bool
+    colliding) (the inference's collision check with its roll search); ``cone_fn(T, w)`` -> (M,)
+    largest contact angle (deg). Returns (M, 4, 4) poses, (M,) widths, (M,) bool kept (width found,
+    collision-free, inside ``cfg.contact_cone_deg``). No random draws.
+    """
+    b = -np.asarray(normal, np.float64).reshape(-1, 3)
+    b /= np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-12)
+    a = np.asarray(approach, np.float64).reshape(-1, 3)
+    # an approach (nearly) along the new axis has no perpendicular part left to keep
+    a_perp = a - np.sum(a * b, axis=1, keepdims=True) * b
+    usable = np.linalg.norm(a_perp, axis=1) > 0.2 * np.maximum(np.linalg.norm(a, axis=1), 1e-12)
+    pt = torch.as_tensor(np.asarray(p, np.float32))
+    w, found = refine_width(occupancy_fn, pt, torch.as_tensor(b.astype(np.float32)),
+                            torch.as_tensor(np.asarray(width, np.float32)),
+                            step=cfg.width_step, n_bisect=cfg.width_bisect)
+    w = w.numpy().astype(np.float64)
+    keep = usable & found.numpy()
+    T = gripper.grasp_pose(p, a, b, w)
+    idx = np.nonzero(keep)[0]
+    if len(idx):
+        T_idx, hit = collide(T[idx], w[idx])
+        T[idx] = T_idx
+        keep[idx[hit]] = False
+    idx = np.nonzero(keep)[0]
+    if len(idx):
+        keep[idx[cone_fn(T[idx], w[idx]) > cfg.contact_cone_deg]] = False
+    return T, w, keep
+
+
 def observed_sample(observed: np.ndarray | None, n: int, rng: np.random.Generator) -> np.ndarray:
     """At most ``n`` of the (P, 3) ``observed`` points (a seeded sample without replacement, in
     their order; all of them when P <= n) -> (min(P, n), 3) float32; (0, 3) when None or n = 0.
@@ -291,13 +343,16 @@ def _collision_check(T, width, occupancy_fn, table, cfg: InferConfig, bounds, su
     return T, hit_obj & still, hit_tab & still, int((used != 0).sum())
 
 
-def _ranked_table(T: np.ndarray, width: np.ndarray, logit: np.ndarray, confidence_fn: PointFn, object_id, origin: str) -> pa.Table:
+def _ranked_table(T: np.ndarray, width: np.ndarray, logit: np.ndarray, confidence_fn: PointFn, object_id, origin: str,
+                  tier: np.ndarray | None = None) -> pa.Table:
     """(N, 4, 4) grasps, (N,) widths and validity logits -> their ``grasps/v1`` table in order of
-    the shape-aware confidence (mean of ``confidence_fn`` at both contacts; stable, rank 0 = best)."""
+    the shape-aware confidence (mean of ``confidence_fn`` at both contacts; stable, rank 0 = best);
+    with ``tier`` (N,) int, lower tiers first, each in that order (the re-aimed grasps are tier 1)."""
     c = gripper.contacts(T, width)
     conf = 0.5 * (confidence_fn(torch.as_tensor(c[:, 0], dtype=torch.float32)) + confidence_fn(torch.as_tensor(c[:, 1], dtype=torch.float32)))
     conf = conf.detach().numpy().astype(np.float64)
-    order = np.lexsort((np.arange(len(conf)), -conf))  # stable: ties keep sampling order
+    tier = np.zeros(len(conf), np.int64) if tier is None else np.asarray(tier, np.int64)
+    order = np.lexsort((np.arange(len(conf)), -conf, tier))  # stable: ties keep sampling order
     rank = np.empty(len(conf), np.int64)
     rank[order] = np.arange(len(conf))
     return make_grasps_table(T[order], width[order], object_id=object_id, origin=origin, validity=logit[order],
@@ -327,7 +382,7 @@ def infer_grasps(
     mesh frame (``observed_sample``), tested against the hand as the mesh's surface points are.
     Returns the ``grasps/v1`` table
     (rank 0 = best; ``validity`` = q logit, ``confidence`` = shape-aware confidence) and counts /
-    timings (ms) of each step (``ms_collision`` includes the friction-cone test).
+    timings (ms) of each step (``ms_collision`` includes the friction-cone test and the re-aiming).
     """
     t0 = time.perf_counter()
     scale = object_scale(mesh) if scale is None else float(scale)
@@ -356,13 +411,39 @@ def infer_grasps(
     T, hit_obj, hit_tab, n_rolled = _collision_check(T, wf, occupancy_fn, table, cfg, _padded_bounds(mesh), surface)
     ok = ~(hit_obj | hit_tab)
     off_cone = np.zeros(len(T), dtype=bool)
-    if cfg.contact_cone_deg < 90 and ok.any():
-        off_cone[ok] = contact_angles(closest_fn(mesh), gripper.contacts(T[ok], wf[ok])) > cfg.contact_cone_deg
+    closest = closest_fn(mesh) if cfg.contact_cone_deg < 90 and ok.any() else None
+    if closest is not None:
+        off_cone[ok] = contact_angles(closest, gripper.contacts(T[ok], wf[ok])) > cfg.contact_cone_deg
     ok &= ~off_cone
+    n_reaimed = 0
+    reaimed = np.zeros(len(T), dtype=bool)
+    retry = np.zeros(len(T), dtype=bool)
+    if "off_cone" in cfg.reaim:
+        retry |= off_cone
+    if "object" in cfg.reaim:
+        retry |= hit_obj
+    if retry.any():
+        idx = np.nonzero(retry)[0]
+        bounds = _padded_bounds(mesh)
+        closest = closest if closest is not None else closest_fn(mesh)
+
+        def collide(T_sub, w_sub):
+            T_sub, o, t, _ = _collision_check(T_sub, w_sub, occupancy_fn, table, cfg, bounds, surface)
+            return T_sub, o | t
+
+        def cone(T_sub, w_sub):
+            return contact_angles(closest, gripper.contacts(T_sub, w_sub)) if cfg.contact_cone_deg < 90 else np.zeros(len(T_sub))
+
+        T_new, w_new, fixed = reaim_along_normal(kp[f][idx], ka[f][idx], n.numpy()[keep.numpy()][f][idx], wf[idx], occupancy_fn,
+                                                 cfg, collide, cone)
+        T[idx[fixed]], wf[idx[fixed]] = T_new[fixed], w_new[fixed]
+        ok[idx[fixed]] = reaimed[idx[fixed]] = True
+        off_cone[idx[fixed]] = hit_obj[idx[fixed]] = hit_tab[idx[fixed]] = False
+        n_reaimed = int(fixed.sum())
     t3 = time.perf_counter()
     T, width = T[ok], wf[ok]
     logit = out.logit[keep].numpy()[f][ok].astype(np.float64)
-    table = _ranked_table(T, width, logit, confidence_fn, object_id, origin)
+    table = _ranked_table(T, width, logit, confidence_fn, object_id, origin, tier=reaimed[ok].astype(np.int64))
     t4 = time.perf_counter()
     stats = {
         "n_points": int(cfg.n_points),
@@ -372,6 +453,7 @@ def infer_grasps(
         "n_collision_object": int(hit_obj.sum()),
         "n_rolled": n_rolled,
         "n_off_cone": int(off_cone.sum()),
+        "n_reaimed": n_reaimed,
         "n_grasps": int(len(T)),
         "ms_forward": 1e3 * (t1 - t0),
         "ms_width": 1e3 * (t2 - t1),

@@ -11,7 +11,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.grasps import poses_and_widths
 from fgcore.nsgf.fields import CylinderField
 from fgcore.nsgf.fit import FitConfig, evaluate_nsgf, fit_nsgf
-from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps, observed_sample
+from fgcore.nsgf.infer import InferConfig, gripper_collisions, infer_grasps, observed_sample, reaim_along_normal
 from fgcore.nsgf.model import NSGFConfig, build_model
 from fgcore.nsgf.surface import closest_fn, contact_angles
 from fgcore.nsgf.targets import TargetConfig, build_targets
@@ -133,6 +133,83 @@ def test_inference_gives_ranked_collision_free_grasps_on_the_surface(fitted):
     Tr, wr = poses_and_widths(rolled)
     obj, tab = gripper_collisions(Tr, wr, FIELD.occupancy, -1.0, cfg)
     assert not obj.any() and not tab.any()
+
+
+def _cyl_collide(cfg):
+    def collide(T, w):
+        o, t = gripper_collisions(T, w, FIELD.occupancy, -1.0, cfg)
+        return T, o | t
+    return collide
+
+
+def _cyl_angles(mesh):
+    closest = closest_fn(mesh)
+    return lambda T, w: contact_angles(closest, gripper.contacts(T, w))
+
+
+def test_reaim_along_normal_turns_skewed_grasps_across_the_diameter(cylinder):
+    mesh = cylinder[0]
+    th = np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    n = np.stack([np.cos(th), np.sin(th), 0 * th], 1)
+    p = R_CYL * n
+    a = np.stack([-np.sin(th), np.cos(th), 0 * th], 1)
+    skew = np.radians(60.0)  # the predicted baseline 60 deg off the inward normal, in the horizontal plane
+    b_bad = -np.cos(skew) * n + np.sin(skew) * a
+    w0 = np.full(12, 0.03)
+    cfg = InferConfig()
+    angles = _cyl_angles(mesh)
+    assert (angles(gripper.grasp_pose(p, a, b_bad, w0), w0) > 45).all()
+    a_mixed = a.copy()
+    a_mixed[0] = n[0]  # an approach along the normal leaves no approach once the axis is the normal
+    T, w, kept = reaim_along_normal(p, a_mixed, n, w0, FIELD.occupancy, cfg, _cyl_collide(cfg), angles)
+    assert kept.tolist() == [False] + [True] * 11
+    assert np.allclose(w[1:], 2 * R_CYL, atol=5e-4)  # the exit on the far side of the diameter
+    c = gripper.contacts(T[1:], w[1:])
+    assert np.allclose(c[:, 0], p[1:], atol=1e-6)  # the queried point stays the left contact
+    assert np.allclose(np.linalg.norm(c[..., :2], axis=-1), R_CYL, atol=5e-4)
+    assert (angles(T[1:], w[1:]) < 3.0).all()  # the 64-sided mesh: facets up to 2.8 deg off the true normal
+    assert np.allclose(T[1:, :3, 0], -n[1:]) and np.allclose(T[1:, :3, 2], a[1:])
+    # deterministic, grasp by grasp: the same answers for a subset in another order
+    T2, w2, kept2 = reaim_along_normal(p[[5, 3]], a[[5, 3]], n[[5, 3]], w0[[5, 3]], FIELD.occupancy, cfg, _cyl_collide(cfg), angles)
+    assert kept2.all() and np.array_equal(T2, T[[5, 3]]) and np.array_equal(w2, w[[5, 3]])
+
+
+@pytest.mark.parametrize("reaim", [("off_cone",), ("off_cone", "object")])
+def test_reaim_adds_only_collision_free_grasps_inside_the_cone(fitted, reaim):
+    mesh, _, model, _, _ = fitted
+    cfg = InferConfig(n_points=2000, contact_cone_deg=10.0)
+    kw = dict(object_id="cyl", table=-1.0)
+    plain, pstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), **kw)
+    fixed, fstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
+                                 dataclasses.replace(cfg, reaim=reaim), np.random.default_rng(0), **kw)
+    assert pstats["n_reaimed"] == 0 and fstats["n_reaimed"] > 0
+    # each re-aimed grasp leaves exactly one rejection count
+    rejected = lambda st: st["n_off_cone"] + st["n_collision_object"] + st["n_collision_table"]
+    assert rejected(fstats) + fstats["n_reaimed"] == rejected(pstats)
+    if reaim == ("off_cone",):
+        assert fstats["n_collision_object"] == pstats["n_collision_object"]
+    assert fixed.num_rows == plain.num_rows + fstats["n_reaimed"]
+    # every grasp of the plain run is kept unchanged and ranked first, in its order: the
+    # re-aimed ones follow (tier 1)
+    head = fixed.slice(0, plain.num_rows)
+    for col in ("T_obj_gripper", "width", "confidence", "validity", "rank"):
+        assert head.column(col).to_pylist() == plain.column(col).to_pylist(), col
+    Tf, wf = poses_and_widths(fixed)
+    assert (contact_angles(closest_fn(mesh), gripper.contacts(Tf, wf)) <= 10.0 + 1e-9).all()
+    obj, tab = gripper_collisions(Tf, wf, FIELD.occupancy, -1.0, cfg)
+    assert not obj.any() and not tab.any()
+    again, _ = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
+                            dataclasses.replace(cfg, reaim=reaim), np.random.default_rng(0), **kw)
+    assert again.equals(fixed)
+
+
+def test_reaim_names_are_checked():
+    from fgcore.errors import ConfigError
+
+    for bad in [("table",), ("object", "object")]:
+        with pytest.raises(ConfigError, match="reaim"):
+            InferConfig(reaim=bad).validate()
+    InferConfig(reaim=("object", "off_cone")).validate()
 
 
 def test_nan_during_fit_stops_with_a_message(fitted):
