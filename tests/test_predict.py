@@ -440,9 +440,15 @@ def _run_three(scene, bundle: Path, params: Path, tmp_path: Path) -> dict:
         conf, nv = t.column("confidence").to_numpy(), int(s["stats"].get("n_verified_top", 0))
         tcfg = load_params(params).get("transfer", {})
         k = min(int(tcfg.get("verify_top", 10)), t.num_rows)
-        assert (np.diff(conf[k:]) <= 1e-12).all()  # past the verified top k: confidence order
-        if 0 < k < t.num_rows:  # the verified block is the k most confident, reordered
-            assert conf[:k].min() >= conf[k:].max() - 1e-12
+        # past the verified top k: confidence order within each tier, the predicted grasps first,
+        # then the re-aimed ones (``transfer.infer.reaim``): at most one rise, with no more grasps
+        # after it than were re-aimed
+        rises = np.nonzero(np.diff(conf[k:]) > 1e-12)[0]
+        assert len(rises) <= 1, rises
+        cut = k + (int(rises[0]) + 1 if len(rises) else len(conf) - k)
+        assert t.num_rows - cut <= int(s["stats"].get("infer_n_reaimed", 0))
+        if 0 < k < cut:  # the verified block is the k most confident predicted grasps, reordered
+            assert conf[:k].min() >= conf[k:cut].max() - 1e-12
         if not tcfg.get("verify_perturbations", 0):  # held on the completed mesh first, each group by confidence
             for part in (conf[:nv], conf[nv:k]):
                 assert (np.diff(part) <= 1e-12).all()

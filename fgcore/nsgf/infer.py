@@ -343,6 +343,39 @@ def _collision_check(T, width, occupancy_fn, table, cfg: InferConfig, bounds, su
     return T, hit_obj & still, hit_tab & still, int((used != 0).sum())
 
 
+def _reaim_rejected(T, wf, ok, off_cone, hit_obj, hit_tab, p, approach, normal, occupancy_fn, table, cfg: InferConfig,
+                    mesh, surface, closest) -> np.ndarray:
+    """``reaim_along_normal`` for the grasps rejected for a reason in ``cfg.reaim``, in place: the
+    (N, 4, 4) poses ``T`` and (N,) widths ``wf`` of those that pass are replaced, ``ok`` set and their
+    rejection flags (``off_cone``, ``hit_obj``, ``hit_tab``) cleared. ``p``, ``approach``, ``normal``
+    (N, 3): each grasp's queried point, predicted approach and face normal. ``closest``: the mesh's
+    ``closest_fn`` or None (built when needed). Returns (N,) bool, the re-aimed grasps."""
+    reaimed = np.zeros(len(T), dtype=bool)
+    retry = np.zeros(len(T), dtype=bool)
+    if "off_cone" in cfg.reaim:
+        retry |= off_cone
+    if "object" in cfg.reaim:
+        retry |= hit_obj
+    if not retry.any():
+        return reaimed
+    idx = np.nonzero(retry)[0]
+    bounds = _padded_bounds(mesh)
+    closest = closest if closest is not None else closest_fn(mesh)
+
+    def collide(T_sub, w_sub):
+        T_sub, o, t, _ = _collision_check(T_sub, w_sub, occupancy_fn, table, cfg, bounds, surface)
+        return T_sub, o | t
+
+    def cone(T_sub, w_sub):
+        return contact_angles(closest, gripper.contacts(T_sub, w_sub)) if cfg.contact_cone_deg < 90 else np.zeros(len(T_sub))
+
+    T_new, w_new, fixed = reaim_along_normal(p[idx], approach[idx], normal[idx], wf[idx], occupancy_fn, cfg, collide, cone)
+    T[idx[fixed]], wf[idx[fixed]] = T_new[fixed], w_new[fixed]
+    ok[idx[fixed]] = reaimed[idx[fixed]] = True
+    off_cone[idx[fixed]] = hit_obj[idx[fixed]] = hit_tab[idx[fixed]] = False
+    return reaimed
+
+
 def _ranked_table(T: np.ndarray, width: np.ndarray, logit: np.ndarray, confidence_fn: PointFn, object_id, origin: str,
                   tier: np.ndarray | None = None) -> pa.Table:
     """(N, 4, 4) grasps, (N,) widths and validity logits -> their ``grasps/v1`` table in order of
@@ -415,31 +448,8 @@ def infer_grasps(
     if closest is not None:
         off_cone[ok] = contact_angles(closest, gripper.contacts(T[ok], wf[ok])) > cfg.contact_cone_deg
     ok &= ~off_cone
-    n_reaimed = 0
-    reaimed = np.zeros(len(T), dtype=bool)
-    retry = np.zeros(len(T), dtype=bool)
-    if "off_cone" in cfg.reaim:
-        retry |= off_cone
-    if "object" in cfg.reaim:
-        retry |= hit_obj
-    if retry.any():
-        idx = np.nonzero(retry)[0]
-        bounds = _padded_bounds(mesh)
-        closest = closest if closest is not None else closest_fn(mesh)
-
-        def collide(T_sub, w_sub):
-            T_sub, o, t, _ = _collision_check(T_sub, w_sub, occupancy_fn, table, cfg, bounds, surface)
-            return T_sub, o | t
-
-        def cone(T_sub, w_sub):
-            return contact_angles(closest, gripper.contacts(T_sub, w_sub)) if cfg.contact_cone_deg < 90 else np.zeros(len(T_sub))
-
-        T_new, w_new, fixed = reaim_along_normal(kp[f][idx], ka[f][idx], n.numpy()[keep.numpy()][f][idx], wf[idx], occupancy_fn,
-                                                 cfg, collide, cone)
-        T[idx[fixed]], wf[idx[fixed]] = T_new[fixed], w_new[fixed]
-        ok[idx[fixed]] = reaimed[idx[fixed]] = True
-        off_cone[idx[fixed]] = hit_obj[idx[fixed]] = hit_tab[idx[fixed]] = False
-        n_reaimed = int(fixed.sum())
+    reaimed = _reaim_rejected(T, wf, ok, off_cone, hit_obj, hit_tab, kp[f], ka[f], n.numpy()[keep.numpy()][f], occupancy_fn,
+                              table, cfg, mesh, surface, closest)
     t3 = time.perf_counter()
     T, width = T[ok], wf[ok]
     logit = out.logit[keep].numpy()[f][ok].astype(np.float64)
@@ -453,7 +463,7 @@ def infer_grasps(
         "n_collision_object": int(hit_obj.sum()),
         "n_rolled": n_rolled,
         "n_off_cone": int(off_cone.sum()),
-        "n_reaimed": n_reaimed,
+        "n_reaimed": int(reaimed.sum()),
         "n_grasps": int(len(T)),
         "ms_forward": 1e3 * (t1 - t0),
         "ms_width": 1e3 * (t2 - t1),

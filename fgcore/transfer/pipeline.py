@@ -122,9 +122,11 @@ class TransferConfig:
     """How fine-tuning targets are built from the transferred grasps and their verdicts
     (``n_surface`` > 0 also labels that many uniform surface points, invalid unless near a survivor)."""
     infer: InferConfig = field(default_factory=lambda: InferConfig(pregrasp_margin=0.08, penetration_tolerance=-0.002,
-                                                                  collision_rolls_deg=(45.0, -45.0, 90.0, -90.0)))
+                                                                  collision_rolls_deg=(45.0, -45.0, 90.0, -90.0),
+                                                                  reaim=("off_cone", "object")))
     """Dense inference on the target (paper: 5k points), the hand checked fully open and 2 mm clear
-    of the completed surface and the observed points (``InferConfig.penetration_tolerance``)."""
+    of the completed surface and the observed points (``InferConfig.penetration_tolerance``);
+    grasps the cone or the object rejects re-aimed along the normal (``InferConfig.reaim``)."""
     baselines: bool = True
     """Also produce the two baselines' grasps for the same targets."""
 

@@ -183,8 +183,10 @@ def test_reaim_adds_only_collision_free_grasps_inside_the_cone(fitted, reaim):
     fixed, fstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
                                  dataclasses.replace(cfg, reaim=reaim), np.random.default_rng(0), **kw)
     assert pstats["n_reaimed"] == 0 and fstats["n_reaimed"] > 0
-    # each re-aimed grasp leaves exactly one rejection count
-    rejected = lambda st: st["n_off_cone"] + st["n_collision_object"] + st["n_collision_table"]
+    # each re-aimed grasp leaves exactly one rejection count (the table at -1 m: no table hits)
+    def rejected(st):
+        return st["n_off_cone"] + st["n_collision_object"] + st["n_collision_table"]
+
     assert rejected(fstats) + fstats["n_reaimed"] == rejected(pstats)
     if reaim == ("off_cone",):
         assert fstats["n_collision_object"] == pstats["n_collision_object"]
