@@ -281,7 +281,8 @@ def reaim_along_normal(p: np.ndarray, approach: np.ndarray, normal: np.ndarray, 
     (m; the search takes the surface exit nearest to it). The new closing axis is
     b = -normal (into the object; an antipodal grasp of a locally flat or convex surface), the
     approach is ``approach`` orthogonalised against it (``gripper.grasp_pose``), the width is
-    searched along b on the occupancy (``refine_width``). ``collide(T, w)`` -> (poses, (M,) bool
+    searched along b on the occupancy (``refine_width``; with ``cfg.width_from_completion`` off,
+    ablation A1, ``width`` is kept). ``collide(T, w)`` -> (poses, (M,) bool
     colliding) (the inference's collision check with its roll search); ``cone_fn(T, w)`` -> (M,)
     largest contact angle (deg). Returns (M, 4, 4) poses, (M,) widths, (M,) bool kept (width found,
     collision-free, inside ``cfg.contact_cone_deg``). No random draws.
@@ -292,12 +293,15 @@ def reaim_along_normal(p: np.ndarray, approach: np.ndarray, normal: np.ndarray, 
     # an approach (nearly) along the new axis has no perpendicular part left to keep
     a_perp = a - np.sum(a * b, axis=1, keepdims=True) * b
     usable = np.linalg.norm(a_perp, axis=1) > 0.2 * np.maximum(np.linalg.norm(a, axis=1), 1e-12)
-    pt = torch.as_tensor(np.asarray(p, np.float32))
-    w, found = refine_width(occupancy_fn, pt, torch.as_tensor(b.astype(np.float32)),
-                            torch.as_tensor(np.asarray(width, np.float32)),
-                            step=cfg.width_step, n_bisect=cfg.width_bisect)
-    w = w.numpy().astype(np.float64)
-    keep = usable & found.numpy()
+    if cfg.width_from_completion:
+        pt = torch.as_tensor(np.asarray(p, np.float32))
+        w, found = refine_width(occupancy_fn, pt, torch.as_tensor(b.astype(np.float32)),
+                                torch.as_tensor(np.asarray(width, np.float32)),
+                                step=cfg.width_step, n_bisect=cfg.width_bisect)
+        w, found = w.numpy().astype(np.float64), found.numpy()
+    else:  # ablation A1: the network's own (coarse) width, as for every other grasp
+        w, found = np.asarray(width, np.float64).copy(), np.ones(len(b), dtype=bool)
+    keep = usable & found
     T = gripper.grasp_pose(p, a, b, w)
     idx = np.nonzero(keep)[0]
     if len(idx):

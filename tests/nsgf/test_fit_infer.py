@@ -169,6 +169,10 @@ def test_reaim_along_normal_turns_skewed_grasps_across_the_diameter(cylinder):
     assert np.allclose(np.linalg.norm(c[..., :2], axis=-1), R_CYL, atol=5e-4)
     assert (angles(T[1:], w[1:]) < 3.0).all()  # the 64-sided mesh: facets up to 2.8 deg off the true normal
     assert np.allclose(T[1:, :3, 0], -n[1:]) and np.allclose(T[1:, :3, 2], a[1:])
+    # ablation A1 (no width from the completion): the given width is kept
+    T1, w1, kept1 = reaim_along_normal(p, a, n, w0, FIELD.occupancy, dataclasses.replace(cfg, width_from_completion=False),
+                                       _cyl_collide(cfg), angles)
+    assert np.array_equal(w1, w0) and np.allclose(T1[:, :3, 0], -n)
     # deterministic, grasp by grasp: the same answers for a subset in another order
     T2, w2, kept2 = reaim_along_normal(p[[5, 3]], a[[5, 3]], n[[5, 3]], w0[[5, 3]], FIELD.occupancy, cfg, _cyl_collide(cfg), angles)
     assert kept2.all() and np.array_equal(T2, T[[5, 3]]) and np.array_equal(w2, w[[5, 3]])
