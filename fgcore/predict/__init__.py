@@ -15,7 +15,8 @@ world frame name, view index or log time). Then:
    (prepared once per process and cached): primitive correspondences, simulator filtering on the
    completed mesh, fine-tuning, dense inference;
 4. **table check**: grasps whose gripper box model goes below the observed table (world z = 0)
-   are dropped, the rest re-ranked by confidence;
+   are dropped, the rest keep their order (the verified top grasps first, then by confidence,
+   the network's own grasps before the re-aimed ones, ``InferConfig.reaim``) and are renumbered;
 5. outputs: ``grasps/v1`` with ``T_obj_gripper`` (estimated canonical frame) and
    ``T_cam_gripper`` (OpenCV camera frame), plus ``T_world_gripper = T_world_cam @ T_cam_gripper``
    as an (N, 4, 4) array in ``PredictResult``.

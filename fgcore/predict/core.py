@@ -39,7 +39,8 @@ pipeline = lazy("fgcore.transfer.pipeline")
 class PredictResult:
     """Grasps for one observation.
 
-    grasps : ``grasps/v1`` table ranked by confidence (rank 0 = best), ``T_obj_gripper`` in the
+    grasps : ``grasps/v1`` table ranked (rank 0 = best: the verified top grasps, then by
+        confidence, the re-aimed grasps after the network's own), ``T_obj_gripper`` in the
         estimated metric canonical frame, ``T_cam_gripper`` in the camera frame.
     T_world_gripper : (N, 4, 4) the same grasps in the world (table) frame.
     observed : the ObservedView (View, mask and world sources).
