@@ -27,6 +27,7 @@ from fgcore.grasps import poses_and_widths, read_grasps
 from fgcore.lazy import lazy
 from fgcore.schemas import TARGETS_SCHEMA
 from fgcore.sim import make_runner
+from fgcore.sim.runner import prefetch_decompositions
 from fgcore.views import read_view_index
 
 log = logging.getLogger(__name__)
@@ -106,10 +107,23 @@ def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner,
     return rows
 
 
+def _target_meshes(base: BaseConfig, artifacts: Path, objects: pa.Table) -> list:
+    """The true meshes of every category's transfer targets, in evaluation order."""
+    by_id = {r["object_id"]: r for r in objects.to_pylist()}
+    ids = []
+    for category in base.categories:
+        path = require(artifacts / "transfer" / category / "targets.parquet", f"transfer@{category}")
+        ids += [t["object_id"] for t in read_table(path, TARGETS_SCHEMA).to_pylist()]
+    return [load_mesh(by_id[oid]) for oid in dict.fromkeys(ids)]
+
+
 def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: Path, out_dir: Path) -> dict:
-    """Score all categories and write ``out_dir`` atomically -> the metrics dict."""
+    """Score all categories and write ``out_dir`` atomically -> the metrics dict. The true meshes'
+    decompositions are made first, ``base.threads`` at a time (``prefetch_decompositions``; the
+    same cache files as one by one)."""
     objects = read_objects(require(artifacts / "augment" / "objects.parquet", "augment"))
     poses = _view_poses(read_view_index(require(artifacts / "render" / "views.parquet", "render")))
+    prefetch_decompositions(_target_meshes(base, artifacts, objects), sim_config, base.threads)
     runner = make_runner(base.threads)
     rows: list[dict] = []
     for category in base.categories:

@@ -219,6 +219,19 @@ def valid_parts_file(path: str | Path) -> bool:
     return _CHECKED[key]
 
 
+def decomposition_path(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, *, faces: int = 0,
+                       effort: str = "standard") -> Path:
+    """Where ``decomposition`` caches ``mesh``'s parts at these settings (nothing is computed)."""
+    if effort not in EFFORTS:
+        raise FuncGraspError(f"decomposition effort: expected one of {sorted(EFFORTS)}, got {effort!r}")
+    engine, settings = EFFORTS[effort]
+    extra = () if (faces, effort) == (0, "standard") else (faces, effort)
+    if engine == "vhacd":
+        extra += tuple(sorted(settings.items()))
+    key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed, *extra)
+    return cache_dir() / "decomp" / f"{key}.obj"
+
+
 def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, *, faces: int = 0,
                   effort: str = "standard") -> Path:
     """Path of the cached decomposition OBJ of ``mesh`` (computing it on a miss or when the cached
@@ -227,14 +240,8 @@ def decomposition(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int 
     CoACD's manifold pre-processing), else on the mesh as it is (V-HACD always on the mesh as it
     is); ``effort``: a key of ``EFFORTS``. Both are part of the cache key unless at their defaults
     (so earlier caches stay valid), V-HACD's settings too."""
-    if effort not in EFFORTS:
-        raise FuncGraspError(f"decomposition effort: expected one of {sorted(EFFORTS)}, got {effort!r}")
+    path = decomposition_path(mesh, threshold, max_hulls, seed, faces=faces, effort=effort)
     engine, settings = EFFORTS[effort]
-    extra = () if (faces, effort) == (0, "standard") else (faces, effort)
-    if engine == "vhacd":
-        extra += tuple(sorted(settings.items()))
-    key = mesh_hash(mesh.vertices, mesh.faces, "coacd-v1", threshold, max_hulls, seed, *extra)
-    path = cache_dir() / "decomp" / f"{key}.obj"
     cached = path.is_file()
     if cached and not valid_parts_file(path):
         log.warning("%s: corrupt cached decomposition, rebuilding it", path)

@@ -30,7 +30,7 @@ from tqdm import tqdm
 from fgcore.errors import FuncGraspError
 from fgcore.lazy import lazy
 from fgcore.sim.config import SimConfig
-from fgcore.sim.decompose import decomposition, load_parts, simplified
+from fgcore.sim.decompose import decomposition, decomposition_path, load_parts, simplified, valid_parts_file
 from fgcore.sim.world import GraspSimulator, ObjectSpec, TrialResult
 from fgcore.transforms import is_rigid
 
@@ -174,6 +174,44 @@ def decomposition_for(mesh, config: SimConfig) -> Path:
     (``fgcore.sim.decompose.carry``)."""
     return decomposition(mesh, config.decomposition_threshold, config.max_convex_hulls, faces=config.decomposition_faces,
                          effort=config.decomposition_effort)
+
+
+def _one_thread() -> None:
+    os.environ["OMP_NUM_THREADS"] = "1"  # before CoACD's OpenMP runtime loads in this new process
+
+
+def _decompose_job(job) -> str:
+    """Worker of ``prefetch_decompositions``: (vertices, faces, config) -> the cached path."""
+    vertices, faces, config = job
+    return str(decomposition_for(trimesh.Trimesh(vertices, faces, process=False), config))
+
+
+def prefetch_decompositions(meshes, config: SimConfig, processes: int = 2) -> int:
+    """Compute the cached decompositions (``decomposition_for``) that ``meshes`` lack, ``processes``
+    at a time in new (spawned) processes of one OpenMP thread each -> how many were computed.
+
+    CoACD gives the same parts whatever its thread count (the same OBJ with OMP_NUM_THREADS 1 and
+    2 on a completed mug, 24 Dec 2026) but two threads run it only ~1.3x faster than one, so two
+    single-threaded decompositions side by side finish sooner than two in turn. The result is the
+    cache ``run_trials`` reads, so no verdict changes (``tests/sim/test_decompose.py``). With
+    ``processes`` <= 1 or one missing mesh, it is computed here."""
+    missing, seen = [], set()
+    for m in meshes:
+        path = decomposition_path(m, config.decomposition_threshold, config.max_convex_hulls,
+                                  faces=config.decomposition_faces, effort=config.decomposition_effort)
+        if path not in seen and not (path.is_file() and valid_parts_file(path)):
+            seen.add(path)
+            missing.append(m)
+    if processes <= 1 or len(missing) <= 1:
+        for m in missing:
+            decomposition_for(m, config)
+        return len(missing)
+    from concurrent.futures import ProcessPoolExecutor
+
+    jobs = [(np.asarray(m.vertices), np.asarray(m.faces), config) for m in missing]
+    with ProcessPoolExecutor(min(processes, len(jobs)), mp_context=mp.get_context("spawn"), initializer=_one_thread) as ex:
+        list(tqdm(ex.map(_decompose_job, jobs), total=len(jobs), desc="convex decompositions", unit="mesh", mininterval=5))
+    return len(missing)
 
 
 def object_spec(mesh, config: SimConfig) -> ObjectSpec:

@@ -345,3 +345,22 @@ def test_a_carried_decomposition_seeds_another_machines_cache(tmp_path, monkeypa
     assert dec.seed_cache(tmp_path / "artifact" / "decomp") == 0 and not list((tmp_path / "third").rglob("*.obj"))
     with pytest.raises(FuncGraspError, match="nothing to carry"):
         dec.carry(carried, tmp_path / "elsewhere")
+
+
+def test_prefetched_decompositions_equal_the_ones_made_in_process(tmp_path, monkeypatch):
+    """Two spawned single-threaded workers write the same cache files, byte for byte, as this
+    process does one after another; cached meshes (and repeats) are not computed again."""
+    from fgcore.sim.decompose import decimated
+    from fgcore.sim.runner import decomposition_for, prefetch_decompositions
+
+    cfg = SimConfig(decomposition_threshold=0.2, max_convex_hulls=8, decomposition_faces=400, decomposition_effort="fast")
+    tubes = [trimesh.creation.annulus(r_min=r, r_max=r + 0.005, height=0.08, sections=128) for r in (0.03, 0.025, 0.02)]
+    assert all(decimated(t, 400) is not t for t in tubes)
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "serial"))
+    serial = [decomposition_for(t, cfg).read_bytes() for t in tubes]
+    monkeypatch.setenv("FUNCGRASP_CACHE", str(tmp_path / "prefetched"))
+    assert prefetch_decompositions(tubes + tubes[:1], cfg, processes=2) == 3
+    paths = [decomposition_for(t, cfg) for t in tubes]
+    assert all(p.parent.parent == tmp_path / "prefetched" for p in paths)
+    assert [p.read_bytes() for p in paths] == serial
+    assert prefetch_decompositions(tubes, cfg, processes=2) == 0  # all cached now
