@@ -18,6 +18,7 @@ import multiprocessing as mp
 import multiprocessing.pool
 import os
 from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, Sequence
@@ -206,8 +207,6 @@ def prefetch_decompositions(meshes, config: SimConfig, processes: int = 2) -> in
         for m in missing:
             decomposition_for(m, config)
         return len(missing)
-    from concurrent.futures import ProcessPoolExecutor
-
     jobs = [(np.asarray(m.vertices), np.asarray(m.faces), config) for m in missing]
     with ProcessPoolExecutor(min(processes, len(jobs)), mp_context=mp.get_context("spawn"), initializer=_one_thread) as ex:
         list(tqdm(ex.map(_decompose_job, jobs), total=len(jobs), desc="convex decompositions", unit="mesh", mininterval=5))
