@@ -69,15 +69,19 @@ def _view_poses(views_index: pa.Table) -> dict[str, tuple[np.ndarray, np.ndarray
     return {v: (a, b) for v, a, b in zip(ids, Twc, Two)}
 
 
+def _targets(transfer_dir: Path, category: str) -> list[dict]:
+    """The rows of a category's transfer ``targets.parquet``."""
+    return read_table(require(transfer_dir / "targets.parquet", f"transfer@{category}"), TARGETS_SCHEMA).to_pylist()
+
+
 def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner, category: str, transfer_dir: Path,
-                      objects: pa.Table, poses: dict) -> list[dict]:
-    """Rows of ``evaluation/v1`` for every target, method and mode of one category."""
-    targets = read_table(require(transfer_dir / "targets.parquet", f"transfer@{category}"), TARGETS_SCHEMA).to_pylist()
-    by_id = {r["object_id"]: r for r in objects.to_pylist()}
+                      meshes: dict, poses: dict) -> list[dict]:
+    """Rows of ``evaluation/v1`` for every target, method and mode of one category; ``meshes``: the
+    true mesh of each target by object id (``_target_meshes``)."""
     rows: list[dict] = []
-    for t in tqdm(targets, desc=f"evaluate {category}", unit="object"):
+    for t in tqdm(_targets(transfer_dir, category), desc=f"evaluate {category}", unit="object"):
         vid, oid = t["view_id"], t["object_id"]
-        true_mesh = load_mesh(by_id[oid])
+        true_mesh = meshes[oid]
         T_world_cam, T_world_obj = poses[vid]
         T_cam_obj_est = np.asarray(t["T_cam_obj_est"], dtype=np.float64).reshape(4, 4) if t["T_cam_obj_est"] is not None else np.eye(4)
         for method in cfg.methods:
@@ -107,14 +111,11 @@ def evaluate_category(base: BaseConfig, cfg: EvaluateConfig, sim_config, runner,
     return rows
 
 
-def _target_meshes(base: BaseConfig, artifacts: Path, objects: pa.Table) -> list:
-    """The true meshes of every category's transfer targets, in evaluation order."""
+def _target_meshes(base: BaseConfig, artifacts: Path, objects: pa.Table) -> dict:
+    """{object id: true mesh} of every category's transfer targets, in evaluation order, each loaded once."""
     by_id = {r["object_id"]: r for r in objects.to_pylist()}
-    ids = []
-    for category in base.categories:
-        path = require(artifacts / "transfer" / category / "targets.parquet", f"transfer@{category}")
-        ids += [t["object_id"] for t in read_table(path, TARGETS_SCHEMA).to_pylist()]
-    return [load_mesh(by_id[oid]) for oid in dict.fromkeys(ids)]
+    ids = [t["object_id"] for c in base.categories for t in _targets(artifacts / "transfer" / c, c)]
+    return {oid: load_mesh(by_id[oid]) for oid in dict.fromkeys(ids)}
 
 
 def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: Path, out_dir: Path) -> dict:
@@ -123,11 +124,12 @@ def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: P
     same cache files as one by one)."""
     objects = read_objects(require(artifacts / "augment" / "objects.parquet", "augment"))
     poses = _view_poses(read_view_index(require(artifacts / "render" / "views.parquet", "render")))
-    prefetch_decompositions(_target_meshes(base, artifacts, objects), sim_config, base.threads)
+    meshes = _target_meshes(base, artifacts, objects)
+    prefetch_decompositions(list(meshes.values()), sim_config, base.threads)
     runner = make_runner(base.threads)
     rows: list[dict] = []
     for category in base.categories:
-        rows += evaluate_category(base, cfg, sim_config, runner, category, artifacts / "transfer" / category, objects, poses)
+        rows += evaluate_category(base, cfg, sim_config, runner, category, artifacts / "transfer" / category, meshes, poses)
     table = pa.Table.from_pylist(rows, schema=EVAL_SCHEMA)
     summary = summarize(table, tuple(base.categories))
     with atomic_dir(out_dir) as tmp:

@@ -353,7 +353,7 @@ def _reaim_rejected(T, wf, ok, off_cone, hit_obj, hit_tab, p, approach, normal, 
     (N, 4, 4) poses ``T`` and (N,) widths ``wf`` of those that pass are replaced, ``ok`` set and their
     rejection flags (``off_cone``, ``hit_obj``, ``hit_tab``) cleared. ``p``, ``approach``, ``normal``
     (N, 3): each grasp's queried point, predicted approach and face normal. ``closest``: the mesh's
-    ``closest_fn`` or None (built when needed). Returns (N,) bool, the re-aimed grasps."""
+    ``closest_fn`` or None (built when the cone test is on). Returns (N,) bool, the re-aimed grasps."""
     reaimed = np.zeros(len(T), dtype=bool)
     retry = np.zeros(len(T), dtype=bool)
     if "off_cone" in cfg.reaim:
@@ -364,14 +364,15 @@ def _reaim_rejected(T, wf, ok, off_cone, hit_obj, hit_tab, p, approach, normal, 
         return reaimed
     idx = np.nonzero(retry)[0]
     bounds = _padded_bounds(mesh)
-    closest = closest if closest is not None else closest_fn(mesh)
+    if closest is None and cfg.contact_cone_deg < 90:
+        closest = closest_fn(mesh)
 
     def collide(T_sub, w_sub):
         T_sub, o, t, _ = _collision_check(T_sub, w_sub, occupancy_fn, table, cfg, bounds, surface)
         return T_sub, o | t
 
     def cone(T_sub, w_sub):
-        return contact_angles(closest, gripper.contacts(T_sub, w_sub)) if cfg.contact_cone_deg < 90 else np.zeros(len(T_sub))
+        return contact_angles(closest, gripper.contacts(T_sub, w_sub)) if closest is not None else np.zeros(len(T_sub))
 
     T_new, w_new, fixed = reaim_along_normal(p[idx], approach[idx], normal[idx], wf[idx], occupancy_fn, cfg, collide, cone)
     T[idx[fixed]], wf[idx[fixed]] = T_new[fixed], w_new[fixed]

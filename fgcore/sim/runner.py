@@ -200,7 +200,7 @@ def prefetch_decompositions(meshes, config: SimConfig, processes: int = 2) -> in
     for m in meshes:
         path = decomposition_path(m, config.decomposition_threshold, config.max_convex_hulls,
                                   faces=config.decomposition_faces, effort=config.decomposition_effort)
-        if path not in seen and not (path.is_file() and valid_parts_file(path)):
+        if path not in seen and not valid_parts_file(path):
             seen.add(path)
             missing.append(m)
     if processes <= 1 or len(missing) <= 1:
