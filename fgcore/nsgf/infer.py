@@ -101,8 +101,7 @@ class InferConfig:
         check(-0.02 <= self.penetration_tolerance <= 0.01, "penetration_tolerance", "must be in [-0.02, 0.01] m")
         check(self.observed_points >= 0, "observed_points", "must be >= 0")
         check(0 < self.contact_cone_deg <= 90, "contact_cone_deg", "must be in (0, 90]")
-        check(all(-180 < r < 180 and r != 0 for r in self.collision_rolls_deg), "collision_rolls_deg",
-              "angles must be non-zero and within (-180, 180) degrees")
+        check_rolls(self.collision_rolls_deg, "collision_rolls_deg")
         bad = [r for r in self.reaim if r not in REAIM_SETS]
         check(not bad and len(set(self.reaim)) == len(self.reaim), "reaim",
               f"expected distinct names from {list(REAIM_SETS)}, got {list(self.reaim)}")
@@ -235,6 +234,14 @@ def gripper_collisions(
             idx = np.nonzero(free)[0]
             hit_obj[idx] = gripper.points_in_hand(T64[idx], w_open[idx], surface, cfg.penetration_tolerance)
     return hit_obj, hit_tab
+
+
+def check_rolls(rolls_deg, key: str) -> None:
+    """Roll angles (deg) must be non-zero and within (-180, 180] (180: the approach reversed) and
+    distinct; otherwise a ConfigError naming ``key``."""
+    rolls = [float(r) for r in rolls_deg]
+    check(all(-180 < r <= 180 and r != 0 for r in rolls) and len(set(rolls)) == len(rolls), key,
+          f"angles must be distinct, non-zero and within (-180, 180] degrees, got {rolls}")
 
 
 def roll_about_baseline(T_obj_gripper: np.ndarray, angle: float) -> np.ndarray:

@@ -42,7 +42,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table, poses_and_widths, take_ranked
 from fgcore.nsgf.fit import FitConfig, fit_nsgf
 from fgcore.geometry.sampling import sample_surface
-from fgcore.nsgf.infer import InferConfig, infer_grasps, roll_free
+from fgcore.nsgf.infer import InferConfig, check_rolls, infer_grasps, roll_free
 from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets, check_mesh
 from fgcore.primitives.infer import primitive_centres
@@ -144,8 +144,7 @@ class TransferConfig:
         check(self.filter_decomposition_faces == 0 or self.filter_decomposition_faces >= 100, "filter_decomposition_faces", "must be 0 (off) or >= 100")
         check(self.filter_decomposition_effort in DECOMPOSITION_EFFORTS, "filter_decomposition_effort",
               f"must be one of {', '.join(DECOMPOSITION_EFFORTS)}")
-        check(all(-180 < r < 180 and r != 0 for r in self.reseat_rolls_deg), "reseat_rolls_deg",
-              "angles must be in (-180, 180) and non-zero")
+        check_rolls(self.reseat_rolls_deg, "reseat_rolls_deg")
 
 
 @dataclass

@@ -294,7 +294,7 @@ def _draw_target(tmp: Path, scene, k: int, name: str, vid: str, mesh, T: np.ndar
     mesh and at most ~300 of the grasps T (N, 4, 4), w (N,) (est. canonical object frame)."""
     (tmp / "figures").mkdir(exist_ok=True)
     top = slice(0, 200)
-    plots.save_mesh_grasps(tmp / "figures" / f"{name}.png", mesh, T[top], w[top], title=f"{vid}: {len(T)} grasps (top 200 by confidence)")
+    plots.save_mesh_grasps(tmp / "figures" / f"{name}.png", mesh, T[top], w[top], title=f"{vid}: {len(T)} grasps (top 200 by rank)")
     t_ns = k * 1_000_000_000
     scene.mesh("/completed", f"{name}/mesh", mesh.vertices, mesh.faces, frame_id="object", log_time_ns=t_ns)
     scene.grippers("/grasps", f"{name}/grasps", T[::max(1, len(T) // 300)], w[::max(1, len(T) // 300)], frame_id="object", log_time_ns=t_ns)

@@ -255,6 +255,29 @@ def test_roll_about_the_closing_axis_keeps_the_contacts_and_frees_a_grasp():
     assert np.allclose(gripper.contacts(out[:1], w), gripper.contacts(T3, w))
 
 
+def test_a_half_turn_reverses_the_approach_and_keeps_the_contacts():
+    from fgcore.nsgf.infer import roll_about_baseline
+
+    # from below (approach +z) under the table; half a turn about the closing axis: from above, clear of it
+    T3 = gripper.grasp_pose(np.array([[-R_CYL, 0, 0.0]]), np.array([[0, 0, 1.0]]), np.array([[1.0, 0, 0]]), np.array([2 * R_CYL]))
+    w = np.array([2 * R_CYL])
+    R = roll_about_baseline(T3, np.radians(180.0))
+    assert np.allclose(gripper.contacts(R, w), gripper.contacts(T3, w))
+    assert np.allclose(R[0, :3, 2], -T3[0, :3, 2]) and np.allclose(R[0, :3, 0], T3[0, :3, 0])
+    cfg = InferConfig()
+    assert gripper_collisions(T3, w, FIELD.occupancy, -H_CYL / 2, cfg)[1][0]
+    assert not gripper_collisions(R, w, FIELD.occupancy, -H_CYL / 2, cfg)[1][0]
+
+
+@pytest.mark.parametrize("rolls", [(0.0,), (-180.0,), (181.0,), (90.0, 90.0)])
+def test_bad_roll_angles_are_a_config_error(rolls):
+    from fgcore.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="collision_rolls_deg"):
+        InferConfig(collision_rolls_deg=rolls).validate()
+    InferConfig(collision_rolls_deg=(45.0, -45.0, 180.0)).validate()
+
+
 def test_observed_points_in_the_open_hand_drop_exactly_those_grasps(fitted):
     """Observed depth points are the true surface: a grasp whose open hand holds one (deeper than
     the penetration tolerance) is dropped, every other grasp is kept in the same order."""
