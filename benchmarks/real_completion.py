@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from benchmarks.real_labels import DATA, ROOT, canonical_object
+from benchmarks.real_labels import DATA, ROOT, canonical_object, real_files
 from fgcore.categories import by_acronym_prefix
 from fgcore.config import from_dict, load_params, rng as make_rng
 from fgcore.geometry.field import ShapeField
@@ -46,7 +46,7 @@ from fgcore.predict import Bundle, load_settings
 from fgcore.predict.bundle import load_models
 from fgcore.render.config import RenderConfig
 from fgcore.render.render import render_object_views
-from fgcore.sim.calibrate import load_split, object_name
+from fgcore.sim.calibrate import object_name
 from fgcore.transforms import invert
 
 o3d = lazy("open3d")
@@ -112,13 +112,10 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     settings = load_settings(a.params)
     render_cfg = from_dict(RenderConfig, load_params(a.params).get("render"), "render")
-    files = sorted(f for r in a.roots for f in Path(r).glob("grasps/*.h5"))
+    files = real_files(a.roots, a.split)
     if not files:
         print(f"error: no ACRONYM files under {', '.join(a.roots)} (the real data is not part of the repository)")
         return 2
-    if a.split != "all":
-        chosen = set(load_split()[a.split])
-        files = [f for f in files if object_name(f) in chosen]
     prefixes = by_acronym_prefix(settings.base.registry)
     bundle = Bundle(Path(a.bundle))
     rows, t0 = [], time.perf_counter()
@@ -142,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     Path(a.out).write_text(json.dumps(result, indent=1) + "\n")
     for cat, s in result["summary"].items():
         print(f"{cat:7s} objects {s['objects']:2d}  chamfer median {s['chamfer_mm_median']:.1f} mm"
-              + (f" (ICP {s['chamfer_icp_mm_median']:.1f})" if a.icp else "") + f"  IoU median {s['iou_median']:.2f}  residual p90 median {s['residual_p90_mm_median']:.1f} mm")
+              + (f" (ICP {s['chamfer_icp_mm_median']:.1f})" if a.icp else "")
+              + f"  IoU median {s['iou_median']:.2f}  residual p90 median {s['residual_p90_mm_median']:.1f} mm")
     print(f"wrote {a.out}")
     return 0
 

@@ -231,13 +231,24 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def real_files(roots, split: str = "all") -> list[Path]:
+    """The ACRONYM grasp files (``grasps/*.h5``) under ``roots``, sorted, only the objects of the
+    simulator split's half ``split`` (``tune`` / ``val``; ``all``: every one); [] when there are none."""
+    from fgcore.sim.calibrate import load_split, object_name
+
+    files = sorted(f for r in roots for f in Path(r).glob("grasps/*.h5"))
+    if files and split != "all":
+        chosen = set(load_split()[split])
+        files = [f for f in files if object_name(f) in chosen]
+    return files
+
+
 def main(argv: list[str] | None = None) -> int:
     from fgcore.categories import by_acronym_prefix
     from fgcore.config import from_dict, load_params, rng as make_rng
     from fgcore.predict import Bundle, load_settings
     from fgcore.render.config import RenderConfig
     from fgcore.sim import LocalRunner, SimConfig
-    from fgcore.sim.calibrate import load_split, object_name
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bundle", default=str(ROOT / "artifacts"))
@@ -265,13 +276,10 @@ def main(argv: list[str] | None = None) -> int:
     sim_config = None if a.no_sim else from_dict(SimConfig, load_params(a.params).get("sim"), "sim")
     runner = LocalRunner(settings.base.threads)
     prefixes = by_acronym_prefix(settings.base.registry)
-    files = sorted(f for r in a.roots for f in Path(r).glob("grasps/*.h5"))
+    files = real_files(a.roots, a.split)
     if not files:
         print(f"error: no ACRONYM files under {', '.join(a.roots)} (the real data is not part of the repository)")
         return 2
-    if a.split != "all":
-        chosen = set(load_split()[a.split])
-        files = [f for f in files if object_name(f) in chosen]
     per_cat: dict[str, int] = {}
     bundle = Bundle(Path(a.bundle))
     rows: list[dict] = []
