@@ -11,6 +11,7 @@ stages:
       - fgcore/config.py
       - fgcore/errors.py
       - fgcore/geometry/__init__.py
+      - fgcore/geometry/metrics.py
       - fgcore/geometry/sampling.py
       - fgcore/lazy.py
       - fgcore/schemas.py

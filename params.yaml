@@ -59,7 +59,13 @@ augment:
   test_fraction: 0.2      # base shapes held out per category, with all their variants
   augment: true           # TransGrasp taper/stretch variants
   up_axes: {}             # real data up-axis overrides of the registry's, e.g. {bottle: y, Mug_<id>: z}
-  remesh_resolution: 128  # open / multi-part real meshes are re-meshed watertight on this grid
+  remesh_resolution: 128  # open / multi-part real meshes (and filled containers) are re-meshed watertight on this grid
+  fill:                   # filled training containers (fgcore/dataset/fill.py: cups of coffee, bowls of fruit); test objects stay empty
+    share: 0.0            # share of the open-top categories' training variants filled (0 = none)
+    level: [0.3, 0.9]     # fill level, share of the cavity's depth
+    heap_share: 0.5       # of the filled ones, share with a heap of balls on the fill
+    heap_balls: [2, 6]
+    heap_radius: [0.08, 0.2]  # ball radius, share of the larger horizontal extent
   segments: 48
   contact_sheet_columns: 10
 render:

@@ -10,6 +10,32 @@ SOURCES = ("procedural", "shapenet", "acronym", "procedural+shapenet", "procedur
 
 
 @dataclasses.dataclass(frozen=True)
+class FillConfig:
+    """Filled containers (``fgcore.dataset.fill``): some training objects of the open-top
+    categories get contents, as real cups and bowls often have; test objects stay empty."""
+
+    share: float = 0.0
+    """Share of the training variants of each open-top category (``open_top`` in the registry)
+    whose cavity is filled (a seeded draw per object); 0 = none."""
+    level: tuple[float, float] = (0.3, 0.9)
+    """Fill level, uniform in this range of the cavity's depth (floor to rim)."""
+    heap_share: float = 0.5
+    """Share of the filled objects that also get a heap of balls on the fill (fruit)."""
+    heap_balls: tuple[int, int] = (2, 6)
+    """Number of balls of a heap, uniform in this range (inclusive)."""
+    heap_radius: tuple[float, float] = (0.08, 0.2)
+    """Ball radius, uniform in this range of the object's larger horizontal extent."""
+
+    def validate(self) -> None:
+        check(0.0 <= self.share <= 1.0, "share", f"must be in [0, 1], got {self.share!r}")
+        check(0.0 < self.level[0] <= self.level[1] <= 1.0, "level", f"must be 0 < lo <= hi <= 1, got {list(self.level)}")
+        check(0.0 <= self.heap_share <= 1.0, "heap_share", f"must be in [0, 1], got {self.heap_share!r}")
+        check(1 <= self.heap_balls[0] <= self.heap_balls[1], "heap_balls", f"must be 1 <= lo <= hi, got {list(self.heap_balls)}")
+        check(0.0 < self.heap_radius[0] <= self.heap_radius[1] <= 0.5, "heap_radius",
+              f"must be 0 < lo <= hi <= 0.5, got {list(self.heap_radius)}")
+
+
+@dataclasses.dataclass(frozen=True)
 class AugmentConfig:
     """Where base shapes come from, how many, augmentation and split."""
 
@@ -37,6 +63,8 @@ class AugmentConfig:
     """Real meshes that are open or made of several intersecting parts (typical of ShapeNet) are
     re-meshed watertight by voxel filling at this many voxels along their longest side;
     0 rejects them instead ("not_watertight") or keeps only their largest part."""
+    fill: FillConfig = dataclasses.field(default_factory=FillConfig)
+    """Filled training containers (``FillConfig``)."""
     segments: int = 48
     """Facets around the axis of revolved procedural bodies (the bowl and bottle generators use
     4/3 as many)."""

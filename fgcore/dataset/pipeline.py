@@ -30,7 +30,7 @@ from fgcore.artifacts import atomic_dir, write_json, write_table
 from fgcore.categories import BUILTIN, Category
 from fgcore.config import BaseConfig, rng
 from fgcore.dataset import augment as aug
-from fgcore.dataset import loaders, procedural
+from fgcore.dataset import fill, loaders, procedural
 from fgcore.dataset.canonical import canonicalize, detect_handle_axis
 from fgcore.dataset.config import AugmentConfig, n_base_of, source_parts
 from fgcore.errors import ConfigError, FuncGraspError
@@ -176,7 +176,7 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
                     if rejected else "none found"
                 raise FuncGraspError(f"augment: no usable {category} mesh from source {_where(base, cfg, category)}: {why}")
             splits.update(split_by_source(base, cfg, usable))
-        rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes", base.registry)
+        rows, meshes = write_variants(bases, splits, cfg, tmp / "meshes", out_dir / "meshes", base.registry, base)
         write_table({f.name: [r[f.name] for r in rows] for f in OBJECTS_SCHEMA}, OBJECTS_SCHEMA, tmp / "objects.parquet")
         metrics = _metrics(rows, bases)
         write_json(metrics, tmp / "metrics.json")
@@ -187,9 +187,11 @@ def run_augment(base: BaseConfig, cfg: AugmentConfig, out_dir: str | Path) -> di
 
 
 def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentConfig, mesh_dir: Path,
-                   final_dir: Path, registry: Mapping[str, Category] = BUILTIN) -> tuple[list[dict[str, Any]], dict[str, trimesh.Trimesh]]:
+                   final_dir: Path, registry: Mapping[str, Category] = BUILTIN,
+                   base: BaseConfig | None = None) -> tuple[list[dict[str, Any]], dict[str, trimesh.Trimesh]]:
     """Write every variant (the registry's ``variants`` family) of every accepted base shape as PLY
-    into ``mesh_dir``.
+    into ``mesh_dir``; with ``cfg.fill.share`` (and ``base`` for the seeds), some training
+    variants of open-top categories filled (``filled_variant``).
 
     Returns the objects.parquet rows (rejected base shapes included; ``mesh_path`` under
     ``final_dir``) and {object_id: mesh} of the written meshes.
@@ -204,14 +206,41 @@ def write_variants(bases: list[BaseShape], splits: dict[str, str], cfg: AugmentC
         family = registry[b.category].variants
         for taper, stretch in [(1.0, 1.0)] + (list(aug.variants(family)) if cfg.augment else []):
             mesh, kp = aug.augment(b.mesh, taper, stretch, b.keypoints)
-            mesh = _float32(canonical_order(mesh))
             name = aug.variant_name(taper, stretch)
+            if base is not None and splits[b.name] == "train" and registry[b.category].open_top:
+                mesh, name, shift = filled_variant(mesh, name, cfg, rng(base, STAGE, "fill", f"{b.name}_{name}"))
+                kp = {k: v + shift for k, v in kp.items()}
+            mesh = _float32(canonical_order(mesh))
             object_id = f"{b.name}_{name}"
             (mesh_dir / f"{object_id}.ply").write_bytes(_ply_bytes(mesh))
             rel = (final_dir / f"{object_id}.ply").as_posix()
             rows.append(_row(b, name, taper, stretch, splits[b.name], mesh, rel, kp))
             meshes[object_id] = mesh
     return rows, meshes
+
+
+def filled_variant(mesh: trimesh.Trimesh, name: str, cfg: AugmentConfig,
+                   gen: np.random.Generator) -> tuple[trimesh.Trimesh, str, np.ndarray]:
+    """With probability ``cfg.fill.share`` (one draw from ``gen``, always made) the canonical
+    ``mesh`` with its cavity filled (``fill.fill_cavity``: level, and with ``heap_share`` a heap of
+    balls, drawn from ``gen``), re-centred on its bbox, its variant ``name`` + ``_fill<level>``
+    (+ ``_heap<k>``) and the (3,) shift applied (m; for the keypoints); otherwise all unchanged
+    (also when the mesh has no cavity), shift 0."""
+    f = cfg.fill
+    none = np.zeros(3)
+    if gen.random() >= f.share:
+        return mesh, name, none
+    level = float(np.round(gen.uniform(*f.level), 2))
+    heap = None
+    if gen.random() < f.heap_share:
+        k = int(gen.integers(f.heap_balls[0], f.heap_balls[1] + 1))
+        heap = gen.uniform(*f.heap_radius, size=k) * float(np.max(mesh.extents[:2]))
+    filled = fill.fill_cavity(mesh, level, heap, gen, resolution=cfg.remesh_resolution or 128)
+    if filled is None:
+        return mesh, name, none
+    shift = -(filled.bounds[0] + filled.bounds[1]) / 2.0  # a heap may rise above the rim: re-centre on the bbox, as augment does
+    filled.apply_translation(shift)
+    return filled, f"{name}_fill{level:g}" + (f"_heap{len(heap)}" if heap is not None else ""), shift
 
 
 def _sheet(base: BaseConfig, cfg: AugmentConfig, bases: list[BaseShape], rows: list[dict[str, Any]],

@@ -64,8 +64,16 @@ def voxel_remesh(mesh: trimesh.Trimesh, resolution: int, max_faces: int = 20000)
     grid[idx[:, 0], idx[:, 1], idx[:, 2]] = True  # voxels the surface passes through
     closed = ndimage.binary_dilation(grid)  # bridge one-voxel cracks before filling
     grid = ndimage.binary_erosion(ndimage.binary_fill_holes(closed)) | grid
+    return grid_mesh(grid, np.asarray(vg.origin), pitch, max_faces)
+
+
+def grid_mesh(grid: np.ndarray, origin: np.ndarray, pitch: float, max_faces: int = 20000) -> trimesh.Trimesh:
+    """The watertight boundary of the (nx, ny, nz) bool voxel ``grid`` (voxel (i, j, k) centred at
+    ``origin + pitch * ((i, j, k) + 0.5)``, open3d's convention): marching cubes (scikit-image) of
+    the grid padded by one empty voxel, outward normals; with more than ``max_faces`` faces
+    decimated (open3d quadric decimation) when that keeps it watertight (0 keeps every face)."""
     verts, faces, _, _ = measure.marching_cubes(np.pad(grid, 1).astype(np.float32), 0.5)
-    verts = (verts - 1 + 0.5) * pitch + np.asarray(vg.origin)  # open3d: voxel i centred at origin + (i + 0.5) pitch
+    verts = (verts - 1 + 0.5) * pitch + np.asarray(origin)
     out = trimesh.Trimesh(verts, faces[:, ::-1], process=True)
     if max_faces and len(out.faces) > max_faces:
         dec = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(out.vertices),
