@@ -168,6 +168,8 @@ def test_bad_file_stops_with_no_partial_output(tmp_path, generated):
      ("augment: {source: procedural+shapenet, root: x, real_share: 1.0}", r"augment.real_share: must be in \(0, 1\)"),
      ("augment: {test_fraction: 1.5}", r"augment.test_fraction"),
      ("augment: {n_base: {mug: 0}}", r"augment.n_base.mug"),
+     ("augment: {fill: {share: 2}}", r"augment.fill.share: must be in \[0, 1\]"),
+     ("augment: {fill: {level: [0.9, 0.2]}}", r"augment.fill.level"),
      ("categories: {bowl: {size: [0.3, 0.1]}}", r"categories.bowl.size: must be \[min, max\]"),
      ("categories: {bowl: {up_axis: w}}", r"categories.bowl.up_axis: must be one of"),
      ("categories: {mug: {width: [0.09, 0.05]}}", r"categories.mug.width: must be \[\] or \[min, max\]"),
