@@ -4,7 +4,8 @@ Real mugs and bowls are often not empty. Of the 45 real ACRONYM objects of ``acr
 "bowls" hold fruit or a flat layer of food and several mugs are filled (a liquid surface, once a
 straw), and the completion network, trained on empty procedural containers only, completes them
 as thin shells along the contents' top (``benchmarks.real_completion``, 24 Dec 2026: Chamfer-L1
-7.6-17.9 mm on seven such bowls against a median of 2.2 mm on the mugs and bottles; docs/dataset.md). ``fill_cavity`` turns an empty container into a filled one:
+7.6-17.9 mm on seven such bowls against a median of 2.2 mm on the mugs and bottles;
+docs/dataset.md). ``fill_cavity`` turns an empty container into a filled one:
 
 1. the mesh's solid is sampled on a voxel grid (open3d ray-parity occupancy at the voxel centres,
    ``geometry.metrics.occupancy_of_mesh``), padded on top for the heap;
