@@ -244,7 +244,24 @@ def fixed_list_to_numpy(column: pa.Array | pa.ChunkedArray, size: int) -> np.nda
         column = column.combine_chunks()
     if len(column) == 0:
         return np.zeros((0, size))
-    return np.asarray(column.flatten().to_numpy(zero_copy_only=False), dtype=np.float64).reshape(-1, size)
+    return numeric_to_numpy(column.flatten()).reshape(-1, size)
+
+
+def numeric_to_numpy(column: pa.Array | pa.ChunkedArray) -> np.ndarray:
+    """A numeric or boolean (chunked) Arrow array -> (N,) float64, a writable copy; nulls -> nan.
+
+    Read from the Arrow buffer: pyarrow's ``to_numpy`` (and ``pyarrow.compute``'s ``fill_null``)
+    import pandas on first use, 0.3 s of a ``funcgrasp predict`` process that needs no pandas."""
+    if isinstance(column, pa.ChunkedArray):
+        column = column.combine_chunks()
+    arr = column if column.type == pa.float64() else column.cast(pa.float64())
+    if len(arr) == 0:
+        return np.zeros(0)
+    out = np.frombuffer(arr.buffers()[1], dtype=np.float64, count=len(arr), offset=arr.offset * 8).copy()
+    if arr.null_count:
+        bits = np.unpackbits(np.frombuffer(arr.buffers()[0], dtype=np.uint8), bitorder="little")
+        out[~bits[arr.offset:arr.offset + len(arr)].astype(bool)] = np.nan
+    return out
 
 
 def write_json(obj: Any, path: str | Path) -> None:

@@ -16,6 +16,7 @@ from fgcore import gripper
 from fgcore.artifacts import (
     POSE_TYPE,
     arrow_to_poses,
+    numeric_to_numpy,
     poses_to_arrow,
     read_table,
     vectors_to_arrow,
@@ -78,7 +79,7 @@ def read_grasps(path: str | Path) -> pa.Table:
 
 def poses_and_widths(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
     """(N, 4, 4) ``T_obj_gripper`` and (N,) widths of a grasps table."""
-    return arrow_to_poses(table.column("T_obj_gripper")), table.column("width").to_numpy().astype(np.float64)
+    return arrow_to_poses(table.column("T_obj_gripper")), numeric_to_numpy(table.column("width"))
 
 
 def keep_ranked(table: pa.Table, keep: np.ndarray) -> pa.Table:

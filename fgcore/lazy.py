@@ -142,6 +142,38 @@ def _open3d_without_ml() -> None:
                  ("draw_plotly", "draw_plotly_server"))
 
 
+class _Blocked:
+    """A ``sys.meta_path`` finder under which ``import name`` (for ``name`` in ``names``) is an
+    ImportError that says why (see ``block_import``)."""
+
+    def __init__(self, names: dict[str, str]) -> None:
+        self.names = names
+
+    def find_spec(self, name: str, path=None, target=None):
+        if name in self.names:
+            raise ImportError(f"{name}: not imported in this process (fgcore.lazy.block_import: {self.names[name]})", name=name)
+        return None
+
+
+_BLOCKED = _Blocked({})
+
+
+def block_import(name: str, why: str) -> bool:
+    """From now on ``import name`` in this process is an ImportError saying ``why`` (unless
+    ``name`` is already imported: then nothing changes) -> whether it is blocked.
+
+    For a command's own process only, where a library would import ``name`` for nothing: pyarrow
+    imports pandas at its first ``pa.array`` of a NumPy array to ask whether it is a pandas
+    object, and goes on without it when the import fails (``funcgrasp predict``: 0.3 s a frame).
+    A library that needs ``name`` in the same process then fails at its import, naming this."""
+    if name in sys.modules:
+        return False
+    _BLOCKED.names[name] = why
+    if _BLOCKED not in sys.meta_path:
+        sys.meta_path.insert(0, _BLOCKED)
+    return True
+
+
 _BEFORE = {"matplotlib.pyplot": _agg_backend, "open3d": _open3d_without_ml}
 """Called once before the module is imported (by its first attribute access)."""
 

@@ -16,7 +16,7 @@ from typing import Optional
 import typer
 
 from fgcore.errors import FuncGraspError
-from fgcore.lazy import lazy
+from fgcore.lazy import block_import, lazy
 
 fg_predict = lazy("fgcore.predict")
 predict_outputs = lazy("fgcore.predict.outputs")
@@ -49,6 +49,7 @@ def main(
                                                    "ros2 (grasps_ros2.mcap: PoseArray, MarkerArray, scores)"),
 ) -> None:
     """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen object of a known category."""
+    block_import("pandas", "funcgrasp predict uses none; pyarrow would import it at its first array (0.3 s a frame)")
     fg_predict.check_out_dir(out)
     formats = tuple(f.strip() for f in format.split(",") if f.strip())
     for f in formats:

@@ -176,3 +176,34 @@ def test_atomic_dir_refuses_to_replace_a_file(tmp_path):
         with atomic_dir(tmp_path / "notes.txt"):
             raise AssertionError("the body must not run")
     assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_numeric_to_numpy_reads_every_layout_without_pandas(tmp_path):
+    """``numeric_to_numpy``: chunked, sliced, integer, boolean and null-holding arrays give what
+    ``to_numpy`` gives (nulls as nan), as writable float64 copies; and, in a fresh interpreter,
+    reading poses and widths imports no pandas (pyarrow's ``to_numpy`` does)."""
+    import subprocess
+    import sys
+
+    from fgcore.artifacts import fixed_list_to_numpy, numeric_to_numpy
+
+    chunked = pa.chunked_array([pa.array([1.5, 2.5]), pa.array([3.5, 4.5, 5.5])])
+    np.testing.assert_array_equal(numeric_to_numpy(chunked), [1.5, 2.5, 3.5, 4.5, 5.5])
+    np.testing.assert_array_equal(numeric_to_numpy(pa.array([1.0, 2.0, 3.0, 4.0]).slice(1, 2)), [2.0, 3.0])
+    np.testing.assert_array_equal(numeric_to_numpy(pa.array([3, -1], type=pa.int32())), [3.0, -1.0])
+    np.testing.assert_array_equal(numeric_to_numpy(pa.array([True, False])), [1.0, 0.0])
+    with_nulls = pa.array([1.0, None, 3.0, None, 5.0, 6.0, 7.0, 8.0, None]).slice(1)
+    np.testing.assert_array_equal(numeric_to_numpy(with_nulls), [np.nan, 3.0, np.nan, 5.0, 6.0, 7.0, 8.0, np.nan])
+    out = numeric_to_numpy(pa.array([1.0, 2.0]))
+    out[0] = 9.0  # a copy, not a read-only view of the Arrow buffer
+    assert out.dtype == np.float64 and numeric_to_numpy(pa.array([], type=pa.float64())).shape == (0,)
+    poses = np.random.default_rng(2).normal(size=(4, 4, 4))
+    np.testing.assert_array_equal(fixed_list_to_numpy(pa.chunked_array([poses_to_arrow(poses[:1]), poses_to_arrow(poses[1:])]), 16),
+                                  poses.reshape(-1, 16))
+    write_table({"name": pa.array(list("ab")), "pose": poses_to_arrow(poses[:2])}, DEMO, tmp_path / "a.parquet")
+    code = ("import sys; import pyarrow as pa; from fgcore.artifacts import POSE_TYPE, arrow_to_poses, read_table, schema; "
+            "demo = schema('demo/v1', [pa.field('name', pa.string()), pa.field('pose', POSE_TYPE)]); "
+            f"t = read_table({str(tmp_path / 'a.parquet')!r}, demo); arrow_to_poses(t.column('pose')); "
+            "assert 'pandas' not in sys.modules, 'pandas imported'")
+    res = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr

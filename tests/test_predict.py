@@ -466,6 +466,9 @@ def _run_three(scene, bundle: Path, params: Path, tmp_path: Path) -> dict:
     # the recording of the same frame gives byte-identical grasps (exact depth, mask, K and pose)
     assert (runs["mcap"][0] / "grasps.parquet").read_bytes() == (runs["files"][0] / "grasps.parquet").read_bytes()
     assert runs["mcap"][1]["best"] == runs["files"][1]["best"]
+    # so are the statistics in summary.json: the wall-clock ones (infer_ms_*) are in timings.json
+    assert runs["mcap"][1]["stats"] == runs["files"][1]["stats"]
+    assert "infer_ms_collision" in json.loads((runs["files"][0] / "timings.json").read_text())
     return runs
 
 

@@ -29,8 +29,15 @@ def _spread(n: int, k: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, min(n, k)).astype(int)) if n else np.zeros(0, int)
 
 
+def _is_timing(stat: str) -> bool:
+    """Whether a transfer statistic is a wall-clock timing (``infer_ms_collision``, ...)."""
+    return "_ms_" in stat
+
+
 def summary(result: PredictResult) -> dict:
-    """A JSON-able summary: counts, sources, estimated pose, the best grasp, timings."""
+    """A JSON-able summary: counts, sources, estimated pose, the best grasp, timings (``timings_s``:
+    the steps' seconds and the transfer's own millisecond timings, ``*_ms_*``; wall-clock, so they
+    go to timings.json, not to the deterministic summary.json)."""
     T_obj, T_cam, w = result.poses()
     out = {
         "category": result.category,
@@ -42,8 +49,8 @@ def summary(result: PredictResult) -> dict:
         "T_world_cam": result.observed.view.T_world_cam,
         "T_cam_obj_est": result.T_cam_obj,
         "scale_est": result.scale,
-        "stats": result.stats,
-        "timings_s": result.timings,
+        "stats": {k: v for k, v in result.stats.items() if not _is_timing(k)},
+        "timings_s": {**result.timings, **{k: v for k, v in result.stats.items() if _is_timing(k)}},
         "best": None,
     }
     if len(T_cam):
@@ -71,7 +78,7 @@ def format_summary(s: dict) -> str:
                  f"{st.get('n_below_table', 0)} below the table dropped")
     if st.get("transfer_error"):
         lines.append(f"no grasps: {st['transfer_error']}")
-    lines.append("time per step (s): " + ", ".join(f"{k} {v:.2f}" for k, v in s["timings_s"].items()))
+    lines.append("time per step (s): " + ", ".join(f"{k} {v:.2f}" for k, v in s["timings_s"].items() if not _is_timing(k)))
     return "\n".join(lines)
 
 
