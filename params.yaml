@@ -336,3 +336,4 @@ predict:                    # `funcgrasp predict` (not a DVC stage; fgcore/predi
   scene_grasps: 300
   figure_grasps: 10
   max_cloud_points: 60000
+  filter_decomposition_effort: ""   # the filter's decomposition of each frame's completed mesh: "" = transfer's; fast | standard | vhacd

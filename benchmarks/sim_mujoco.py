@@ -1,6 +1,6 @@
 """Probe: ACRONYM's grasp protocol in MuJoCo instead of pybullet, against FleX's labels (issue 13).
 
-Measurement only (no stage uses it). Thirty single changes to the pybullet trial moved kappa
+Measurement only (no stage uses it). Some forty single changes to the pybullet trial moved kappa
 with FleX between 0.2 and 0.35 (docs/sim.md); this asks whether another rigid-body engine, with
 soft, convex-hull contacts and an implicit solver, agrees better with the same hand, the same
 object parts (the calibration's CoACD decomposition, cached) and the same protocol:

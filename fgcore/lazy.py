@@ -39,6 +39,9 @@ Special cases: ``matplotlib.pyplot`` is imported only after ``matplotlib.use("Ag
 headless backend, which the plotting functions selected before importing pyplot and
 ``fgcore.viz.plots`` selects at its top); ``open3d`` is imported with a placeholder in place of
 ``open3d.ml`` (Open3D-ML, which its ``__init__`` imports unconditionally and fgcore never uses: ~1 s).
+The reverse, ``with blocked_import(name, why):``, keeps a library from importing ``name`` for
+nothing inside a command's work (pandas, which pyarrow imports to ask whether an array is a
+pandas object: ``funcgrasp predict``).
 """
 
 from __future__ import annotations
@@ -144,34 +147,47 @@ def _open3d_without_ml() -> None:
 
 class _Blocked:
     """A ``sys.meta_path`` finder under which ``import name`` (for ``name`` in ``names``) is an
-    ImportError that says why (see ``block_import``)."""
+    ImportError that says why (see ``blocked_import``)."""
 
     def __init__(self, names: dict[str, str]) -> None:
         self.names = names
 
     def find_spec(self, name: str, path=None, target=None):
         if name in self.names:
-            raise ImportError(f"{name}: not imported in this process (fgcore.lazy.block_import: {self.names[name]})", name=name)
+            raise ImportError(f"{name}: not imported here (fgcore.lazy.blocked_import: {self.names[name]})", name=name)
         return None
 
 
 _BLOCKED = _Blocked({})
 
 
-def block_import(name: str, why: str) -> bool:
-    """From now on ``import name`` in this process is an ImportError saying ``why`` (unless
-    ``name`` is already imported: then nothing changes) -> whether it is blocked.
+class blocked_import:  # noqa: N801 (used as a function: ``with blocked_import(name, why):``)
+    """Context manager: within the block ``import name`` is an ImportError saying ``why`` (unless
+    ``name`` is already imported: then nothing changes); ``with ... as blocked`` tells which.
 
-    For a command's own process only, where a library would import ``name`` for nothing: pyarrow
-    imports pandas at its first ``pa.array`` of a NumPy array to ask whether it is a pandas
-    object, and goes on without it when the import fails (``funcgrasp predict``: 0.3 s a frame).
-    A library that needs ``name`` in the same process then fails at its import, naming this."""
-    if name in sys.modules:
-        return False
-    _BLOCKED.names[name] = why
-    if _BLOCKED not in sys.meta_path:
-        sys.meta_path.insert(0, _BLOCKED)
-    return True
+    For a command's own work, where a library would import ``name`` for nothing: pyarrow imports
+    pandas at its first ``pa.array`` of a NumPy array to ask whether it is a pandas object, and
+    goes on without it when the import fails (``funcgrasp predict``: 0.3 s a frame). A library
+    that needs ``name`` inside the block fails at its import, naming this. pyarrow remembers the
+    failed import for the rest of the process (its ``to_pandas`` then raises). A class, not
+    ``contextlib``: this module imports nothing beyond the few standard modules it has."""
+
+    def __init__(self, name: str, why: str) -> None:
+        self.name, self.why, self.blocked = name, why, False
+
+    def __enter__(self) -> bool:
+        self.blocked = self.name not in sys.modules and self.name not in _BLOCKED.names
+        if self.blocked:
+            _BLOCKED.names[self.name] = self.why
+            if _BLOCKED not in sys.meta_path:
+                sys.meta_path.insert(0, _BLOCKED)
+        return self.blocked
+
+    def __exit__(self, *exc) -> None:
+        if self.blocked:
+            del _BLOCKED.names[self.name]
+            if not _BLOCKED.names and _BLOCKED in sys.meta_path:
+                sys.meta_path.remove(_BLOCKED)
 
 
 _BEFORE = {"matplotlib.pyplot": _agg_backend, "open3d": _open3d_without_ml}

@@ -16,7 +16,7 @@ from typing import Optional
 import typer
 
 from fgcore.errors import FuncGraspError
-from fgcore.lazy import block_import, lazy
+from fgcore.lazy import blocked_import, lazy
 
 fg_predict = lazy("fgcore.predict")
 predict_outputs = lazy("fgcore.predict.outputs")
@@ -49,29 +49,29 @@ def main(
                                                    "ros2 (grasps_ros2.mcap: PoseArray, MarkerArray, scores)"),
 ) -> None:
     """Dense grasps for one RGB-D frame (files or an MCAP recording) of an unseen object of a known category."""
-    block_import("pandas", "funcgrasp predict uses none; pyarrow would import it at its first array (0.3 s a frame)")
-    fg_predict.check_out_dir(out)
-    formats = tuple(f.strip() for f in format.split(",") if f.strip())
-    for f in formats:
-        if f not in predict_outputs.EXPORTS:
-            raise FuncGraspError(f"--format: unknown format {f!r} (known: {', '.join(predict_outputs.EXPORTS)})")
-    if not (math.isfinite(depth_scale) and 0 < depth_scale < 1e3):
-        raise FuncGraspError(f"--depth-scale: must be a positive number of metres per unit, got {depth_scale}")
-    if view_index < 0:
-        raise FuncGraspError(f"--view-index: must be >= 0, got {view_index}")
-    settings = predict_settings.settings_for(params or None, seed)
-    settings.base.category(category)  # an unknown name is a one-line error naming the registry
-    p = lambda s: Path(s) if s else None  # noqa: E731
-    obs = fg_predict.Observation(depth=p(depth), depth_scale=depth_scale, intrinsics=p(intrinsics), mask=p(mask), T_world_cam=p(T_world_cam),
-                                 mcap=p(mcap), npz=p(npz), segment_id=segment_id,
-                                 topic_prefix=topic_prefix, frame=frame, view_index=view_index, log_time_ns=log_time_ns,
-                                 depth_topic=depth_topic, mask_topic=mask_topic, calibration_topic=calibration_topic)
-    if not Path(bundle).is_dir():
-        raise FuncGraspError(f"{bundle}: bundle folder not found (run `dvc repro` or pass --bundle)")
-    logging.getLogger("fgcore").setLevel(logging.WARNING)
-    result = fg_predict.GraspPredictor(fg_predict.Bundle(Path(bundle)), category, settings).predict_observation(obs, progress=True).result
-    t = time.perf_counter()
-    s = fg_predict.write_outputs(result, out, settings.predict, formats)
-    s["timings_s"]["write"] = time.perf_counter() - t
-    typer.echo(fg_predict.format_summary(s))
-    typer.echo(f"wrote {Path(out) / 'grasps.parquet'}, scene.mcap, best.png, summary.json" + "".join(f", {predict_outputs.EXPORTS[f]}" for f in formats))
+    with blocked_import("pandas", "funcgrasp predict uses none; pyarrow would import it at its first array (0.3 s a frame)"):
+        fg_predict.check_out_dir(out)
+        formats = tuple(f.strip() for f in format.split(",") if f.strip())
+        for f in formats:
+            if f not in predict_outputs.EXPORTS:
+                raise FuncGraspError(f"--format: unknown format {f!r} (known: {', '.join(predict_outputs.EXPORTS)})")
+        if not (math.isfinite(depth_scale) and 0 < depth_scale < 1e3):
+            raise FuncGraspError(f"--depth-scale: must be a positive number of metres per unit, got {depth_scale}")
+        if view_index < 0:
+            raise FuncGraspError(f"--view-index: must be >= 0, got {view_index}")
+        settings = predict_settings.settings_for(params or None, seed)
+        settings.base.category(category)  # an unknown name is a one-line error naming the registry
+        p = lambda s: Path(s) if s else None  # noqa: E731
+        obs = fg_predict.Observation(depth=p(depth), depth_scale=depth_scale, intrinsics=p(intrinsics), mask=p(mask), T_world_cam=p(T_world_cam),
+                                     mcap=p(mcap), npz=p(npz), segment_id=segment_id,
+                                     topic_prefix=topic_prefix, frame=frame, view_index=view_index, log_time_ns=log_time_ns,
+                                     depth_topic=depth_topic, mask_topic=mask_topic, calibration_topic=calibration_topic)
+        if not Path(bundle).is_dir():
+            raise FuncGraspError(f"{bundle}: bundle folder not found (run `dvc repro` or pass --bundle)")
+        logging.getLogger("fgcore").setLevel(logging.WARNING)
+        result = fg_predict.GraspPredictor(fg_predict.Bundle(Path(bundle)), category, settings).predict_observation(obs, progress=True).result
+        t = time.perf_counter()
+        s = fg_predict.write_outputs(result, out, settings.predict, formats)
+        s["timings_s"]["write"] = time.perf_counter() - t
+        typer.echo(fg_predict.format_summary(s))
+        typer.echo(f"wrote {Path(out) / 'grasps.parquet'}, scene.mcap, best.png, summary.json" + "".join(f", {predict_outputs.EXPORTS[f]}" for f in formats))

@@ -207,24 +207,27 @@ assert not bad, f"import {module} loaded {{bad}}"
 
 
 def test_a_blocked_import_is_an_import_error_that_says_why_and_pyarrow_goes_on_without_it():
-    """``block_import``: in a fresh interpreter, pandas blocked, ``import pandas`` fails naming the
-    reason, pyarrow still builds arrays from NumPy (it asks pandas only whether they are pandas
-    objects); an already imported module is never blocked."""
+    """``blocked_import``: in a fresh interpreter, pandas blocked, ``import pandas`` fails naming
+    the reason, pyarrow still builds arrays from NumPy (it asks pandas only whether they are
+    pandas objects); after the block pandas imports again; an imported module is never blocked."""
     code = (
         "import sys, numpy as np\n"
-        "from fgcore.lazy import block_import\n"
-        "assert block_import('pandas', 'a test')\n"
-        "import pyarrow as pa\n"
-        "assert pa.array(np.arange(3)).to_pylist() == [0, 1, 2]\n"
-        "assert 'pandas' not in sys.modules\n"
-        "try:\n"
-        "    import pandas\n"
-        "except ImportError as e:\n"
-        "    assert 'a test' in str(e) and 'block_import' in str(e), e\n"
-        "else:\n"
-        "    raise AssertionError('pandas imported')\n"
-        "assert not block_import('numpy', 'already imported')\n"
-        "import numpy\n"
+        "from fgcore.lazy import blocked_import\n"
+        "with blocked_import('pandas', 'a test') as blocked:\n"
+        "    assert blocked\n"
+        "    import pyarrow as pa\n"
+        "    assert pa.array(np.arange(3)).to_pylist() == [0, 1, 2]\n"
+        "    assert 'pandas' not in sys.modules\n"
+        "    try:\n"
+        "        import pandas\n"
+        "    except ImportError as e:\n"
+        "        assert 'a test' in str(e) and 'blocked_import' in str(e), e\n"
+        "    else:\n"
+        "        raise AssertionError('pandas imported')\n"
+        "import pandas\n"
+        "with blocked_import('numpy', 'already imported') as blocked:\n"
+        "    assert not blocked\n"
+        "    import numpy\n"
     )
     res = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

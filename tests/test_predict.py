@@ -241,6 +241,18 @@ def test_settings_reject_unknown_keys(tmp_path):
     assert s.transfer.max_per_primitive == 5 and s.sim.protocol == "shake"
 
 
+def test_predict_may_decompose_the_filters_meshes_its_own_way(tmp_path):
+    """``predict.filter_decomposition_effort``: empty keeps the transfer section's, a name replaces
+    it for predict only; an unknown name is a one-line error naming the key."""
+    p = tmp_path / "params.yaml"
+    p.write_text(yaml.safe_dump({"transfer": {"filter_decomposition_effort": "fast"}}))
+    assert load_settings(p).transfer.filter_decomposition_effort == "fast"
+    p.write_text(yaml.safe_dump({"transfer": {"filter_decomposition_effort": "fast"}, "predict": {"filter_decomposition_effort": "vhacd"}}))
+    assert load_settings(p).transfer.filter_decomposition_effort == "vhacd"
+    p.write_text(yaml.safe_dump({"predict": {"filter_decomposition_effort": "quick"}}))
+    _err(lambda: load_settings(p), "predict.filter_decomposition_effort", "must be empty")
+
+
 def run_cli(args: list[str]):
     """Run ``funcgrasp <args>`` in-process -> (exit code, stdout + stderr)."""
     from typer.testing import CliRunner

@@ -13,7 +13,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.geometry.config import InferGeometryConfig
 from fgcore.lazy import lazy
 from fgcore.observation import SegmentConfig
-from fgcore.sim.config import SimConfig
+from fgcore.sim.config import DECOMPOSITION_EFFORTS, SimConfig
 
 transfer_pipeline = lazy("fgcore.transfer.pipeline")
 
@@ -43,6 +43,11 @@ class PredictConfig:
     """Best grasps drawn in best.png."""
     max_cloud_points: int = 60000
     """Scene points (the whole depth image) written to scene.mcap, evenly subsampled."""
+    filter_decomposition_effort: str = ""
+    """The simulator filter's convex decomposition of each frame's completed mesh: "" = the
+    transfer section's ``filter_decomposition_effort`` (what Table I was measured with), or one of
+    ``fgcore.sim.config.DECOMPOSITION_EFFORTS`` for predict alone (``vhacd``: bounded time on a new
+    object, docs/predict.md)."""
 
     def validate(self) -> None:
         check(self.min_points >= 1, "min_points", "must be >= 1")
@@ -51,6 +56,8 @@ class PredictConfig:
         check(self.scene_grasps >= 1, "scene_grasps", "must be >= 1")
         check(self.figure_grasps >= 1, "figure_grasps", "must be >= 1")
         check(self.max_cloud_points >= 1, "max_cloud_points", "must be >= 1")
+        check(self.filter_decomposition_effort in ("",) + DECOMPOSITION_EFFORTS, "filter_decomposition_effort",
+              f"must be empty (the transfer section's) or one of {', '.join(DECOMPOSITION_EFFORTS)}")
 
 
 @dataclass(frozen=True)
@@ -84,10 +91,14 @@ def load_settings(params: str | Path | None) -> Settings:
     defaults). ``None``: all defaults."""
     data = load_params(params) if params is not None else {}
     gripper.activate(data.get("gripper"))  # the hand of the predicted grasps (and the filter's)
+    predict = from_dict(PredictConfig, data.get("predict"), "predict")
+    transfer = from_dict(transfer_pipeline.TransferConfig, data.get("transfer"), "transfer")
+    if predict.filter_decomposition_effort:
+        transfer = dataclasses.replace(transfer, filter_decomposition_effort=predict.filter_decomposition_effort)
     return Settings(
         base=load_base(data),
-        predict=from_dict(PredictConfig, data.get("predict"), "predict"),
-        transfer=from_dict(transfer_pipeline.TransferConfig, data.get("transfer"), "transfer"),
+        predict=predict,
+        transfer=transfer,
         sim=from_dict(SimConfig, data.get("sim"), "sim"),
         geometry=from_dict(InferGeometryConfig, data.get("infer_geometry"), "infer_geometry"),
     )
