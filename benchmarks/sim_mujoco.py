@@ -151,11 +151,9 @@ class MjGrasp:
         self.fingers = [g("left"), g("right")]
         self.hand_geoms = [g("palm")] + self.fingers
         self.obj_geoms = [g(f"obj{i}") for i in range(len(parts))]
-        j = lambda n: self.m.jnt_qposadr[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, n)]  # noqa: E731
-        self.qh, self.qo, self.ql, self.qr = j("hand"), j("obj"), j("left"), j("right")
-        self.dl = self.m.jnt_dofadr[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, "left")]
-        self.dr = self.m.jnt_dofadr[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, "right")]
-        self.do = self.m.jnt_dofadr[mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, "obj")]
+        joint = {n: mujoco.mj_name2id(self.m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ("hand", "obj", "left", "right")}
+        self.qh, self.qo, self.ql, self.qr = (int(self.m.jnt_qposadr[joint[n]]) for n in ("hand", "obj", "left", "right"))
+        self.do, self.dl, self.dr = (int(self.m.jnt_dofadr[joint[n]]) for n in ("obj", "left", "right"))
         n = max(1, round(s.shake_time / s.timestep))
         self.shake = []
         for k in range(n):  # the pybullet trial's shake (fgcore.sim.world._shake_offsets), per step
