@@ -228,7 +228,7 @@ fit_source:                 # the source NSGF per category (fgcore/nsgf, docs/ns
     penetration_tolerance: 0.002  # m
     observed_points: 4096   # unused here: the source is a known mesh, no view (transfer.infer uses it)
     contact_cone_deg: 45.0  # drop grasps whose closing axis is > this from a contact's normal (atan of sim.friction 1.0; 90 = off)
-    reaim: []               # rejected grasps (off_cone, object) re-aimed along their contact's inward normal and checked again; [] = dropped
+    reaim: []               # rejected grasps (off_cone, object, table) re-aimed along their contact's inward normal and checked again; [] = dropped
     collision_rolls_deg: []   # colliding grasps retried rolled about their closing axis by these angles (deg); [] = dropped
   field_views: 1            # rendered views fused for the source's ShapeField
   mesh_field_resolution: 64 # grid of the geometry: mesh field
@@ -312,7 +312,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
     penetration_tolerance: -0.002  # m; negative = the hand must clear the completed surface and the observed points by 2 mm (the simulator's parts bulge into cavities)
     observed_points: 4096   # observed depth points (the view's cloud, estimated frame) the open hand must also clear; 0 = off (paper)
     contact_cone_deg: 45.0
-    reaim: [off_cone, object]  # off-cone and object-colliding grasps re-aimed along their contact's inward normal, width searched again, checked again (docs/nsgf.md, 24 Dec)
+    reaim: [off_cone, object]  # off-cone and object-colliding grasps re-aimed along their contact's inward normal, width searched again, checked again (docs/nsgf.md, 24 Dec); "table" may be added (measured, not shipped: 25 Dec)
     collision_rolls_deg: [45, -45, 90, -90]  # colliding grasps retried rolled about their closing axis (first free kept; docs/nsgf.md, 22 Dec)
   baselines: true
 evaluate:                   # simulation on the true meshes (fgcore/evaluation)

@@ -31,7 +31,7 @@ from fgcore.nsgf.width import refine_width
 PointFn = Callable[[torch.Tensor], torch.Tensor]
 
 
-REAIM_SETS = ("off_cone", "object")
+REAIM_SETS = ("off_cone", "object", "table")
 """The rejections ``InferConfig.reaim`` may name."""
 
 
@@ -88,7 +88,8 @@ class InferConfig:
     the new axis, the width searched again on the occupancy), then checked for collisions (with the
     roll search) and the friction cone as any grasp, and kept if they pass. Which rejections:
     ``off_cone`` (collision-free but outside the cone), ``object`` (colliding with the object after
-    the roll search; table hits stay dropped). () = dropped, as the paper does (it has no cone test)."""
+    the roll search), ``table`` (reaching below the table plane after the roll search). () =
+    dropped, as the paper does (it has no cone test)."""
 
     def validate(self) -> None:
         check(self.n_points >= 1, "n_points", "must be >= 1")
@@ -367,6 +368,8 @@ def _reaim_rejected(T, wf, ok, off_cone, hit_obj, hit_tab, p, approach, normal, 
         retry |= off_cone
     if "object" in cfg.reaim:
         retry |= hit_obj
+    if "table" in cfg.reaim:
+        retry |= hit_tab
     if not retry.any():
         return reaimed
     idx = np.nonzero(retry)[0]

@@ -178,22 +178,27 @@ def test_reaim_along_normal_turns_skewed_grasps_across_the_diameter(cylinder):
     assert kept2.all() and np.array_equal(T2, T[[5, 3]]) and np.array_equal(w2, w[[5, 3]])
 
 
-@pytest.mark.parametrize("reaim", [("off_cone",), ("off_cone", "object")])
-def test_reaim_adds_only_collision_free_grasps_inside_the_cone(fitted, reaim):
+@pytest.mark.parametrize("reaim, table", [(("off_cone",), -1.0), (("off_cone", "object"), -1.0),
+                                          (("off_cone", "object", "table"), None), (("table",), None)])
+def test_reaim_adds_only_collision_free_grasps_inside_the_cone(fitted, reaim, table):
     mesh, _, model, _, _ = fitted
     cfg = InferConfig(n_points=2000, contact_cone_deg=10.0)
-    kw = dict(object_id="cyl", table=-1.0)
+    table = float(mesh.bounds[0, 2]) if table is None else table  # None: the cylinder stands on the table
+    kw = dict(object_id="cyl", table=table)
     plain, pstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence, cfg, np.random.default_rng(0), **kw)
     fixed, fstats = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
                                  dataclasses.replace(cfg, reaim=reaim), np.random.default_rng(0), **kw)
     assert pstats["n_reaimed"] == 0 and fstats["n_reaimed"] > 0
-    # each re-aimed grasp leaves exactly one rejection count (the table at -1 m: no table hits)
+    # each re-aimed grasp leaves exactly one rejection count
     def rejected(st):
         return st["n_off_cone"] + st["n_collision_object"] + st["n_collision_table"]
 
     assert rejected(fstats) + fstats["n_reaimed"] == rejected(pstats)
-    if reaim == ("off_cone",):
-        assert fstats["n_collision_object"] == pstats["n_collision_object"]
+    for name, key in (("off_cone", "n_off_cone"), ("object", "n_collision_object"), ("table", "n_collision_table")):
+        if name not in reaim:  # a rejection not named is never retried
+            assert fstats[key] == pstats[key], name
+    if "table" in reaim:
+        assert pstats["n_collision_table"] > fstats["n_collision_table"]  # table hits on a standing cylinder were freed
     assert fixed.num_rows == plain.num_rows + fstats["n_reaimed"]
     # every grasp of the plain run is kept unchanged and ranked first, in its order: the
     # re-aimed ones follow (tier 1)
@@ -202,7 +207,7 @@ def test_reaim_adds_only_collision_free_grasps_inside_the_cone(fitted, reaim):
         assert head.column(col).to_pylist() == plain.column(col).to_pylist(), col
     Tf, wf = poses_and_widths(fixed)
     assert (contact_angles(closest_fn(mesh), gripper.contacts(Tf, wf)) <= 10.0 + 1e-9).all()
-    obj, tab = gripper_collisions(Tf, wf, FIELD.occupancy, -1.0, cfg)
+    obj, tab = gripper_collisions(Tf, wf, FIELD.occupancy, table, cfg)
     assert not obj.any() and not tab.any()
     again, _ = infer_grasps(model, mesh, FIELD.features, FIELD.occupancy, FIELD.confidence,
                             dataclasses.replace(cfg, reaim=reaim), np.random.default_rng(0), **kw)
@@ -212,7 +217,7 @@ def test_reaim_adds_only_collision_free_grasps_inside_the_cone(fitted, reaim):
 def test_reaim_names_are_checked():
     from fgcore.errors import ConfigError
 
-    for bad in [("table",), ("object", "object")]:
+    for bad in [("cone",), ("object", "object"), ("table", "table")]:
         with pytest.raises(ConfigError, match="reaim"):
             InferConfig(reaim=bad).validate()
     InferConfig(reaim=("object", "off_cone")).validate()
