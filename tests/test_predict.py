@@ -604,3 +604,49 @@ def test_readme_api_example_runs(tiny_bundle, tmp_path, monkeypatch):
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)  # noqa: S102 (the README's own example)
     assert (tmp_path / "grasps_cgn.npz").is_file() and "grasps" in namespace
+
+
+def _thin_cup(wall: float) -> "trimesh.Trimesh":
+    """A closed thin-walled cup (marching cubes of a 48^3 occupancy grid, ~21k faces, ~9 cm): like a
+    completed mug, its quadric decimation to a few hundred faces folds the wall through itself."""
+    import trimesh
+    from skimage.measure import marching_cubes
+
+    g = np.linspace(-1, 1, 48)
+    X, Y, Z = np.meshgrid(g, g, g, indexing="ij")
+    r = np.sqrt(X**2 + Y**2)
+    occ = ((r < 0.7) & (Z > -0.8) & (Z < 0.8)) & ~((r < 0.7 - wall) & (Z > -0.8 + wall))
+    v, f, _, _ = marching_cubes(np.pad(occ.astype(np.float32), 1), 0.5)
+    return trimesh.Trimesh(v * 0.002, f, process=True)
+
+
+def _plain_decimation(mesh, n: int):
+    """``decimate`` before the clean search (25 Dec 2026): open3d's decimation to n faces, cleaned."""
+    import trimesh
+    from fgcore.sim.decompose import as_open3d
+
+    d = as_open3d(mesh).simplify_quadric_decimation(n)
+    d.remove_degenerate_triangles()
+    d.remove_unreferenced_vertices()
+    return trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
+
+
+def test_predict_decimates_to_the_first_clean_face_count():
+    import trimesh
+    from fgcore.predict.core import CLEAN_FACE_FACTORS, decimate
+    from fgcore.sim.decompose import is_clean
+
+    cup = _thin_cup(0.08)
+    assert is_clean(cup) and CLEAN_FACE_FACTORS[:2] == (1.0, 2.0)
+    assert not is_clean(_plain_decimation(cup, 200)) and is_clean(_plain_decimation(cup, 400))
+    small = decimate(cup, 200)  # 200 faces fold the wall through itself, 2 x 200 do not
+    assert is_clean(small) and 200 < len(small.faces) <= 400
+    assert np.array_equal(small.vertices, _plain_decimation(cup, 400).vertices)
+    assert np.array_equal(decimate(cup, 200).vertices, small.vertices)  # deterministic
+    # a budget that decimates clean is taken as it is: the same mesh as before the search
+    assert np.array_equal(decimate(cup, 400).faces, _plain_decimation(cup, 400).faces)
+    # nothing clean at any multiple: the decimation to the budget, as before
+    crossed = trimesh.util.concatenate([trimesh.creation.box([0.04, 0.01, 0.01]), trimesh.creation.box([0.01, 0.04, 0.01])])
+    crossed = trimesh.Trimesh(*trimesh.remesh.subdivide_to_size(crossed.vertices, crossed.faces, 0.001))
+    out = decimate(crossed, 200)
+    assert not is_clean(out) and np.array_equal(out.vertices, _plain_decimation(crossed, 200).vertices)

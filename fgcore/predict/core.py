@@ -19,7 +19,7 @@ from fgcore.lazy import lazy, loaded
 from fgcore.predict.bundle import Bundle, Models, load_models
 from fgcore.predict.frame import Observation, ObservedView, observe
 from fgcore.predict.settings import Settings
-from fgcore.sim import make_runner
+from fgcore.sim import decompose, make_runner
 from fgcore.transforms import table_plane
 
 log = logging.getLogger(__name__)
@@ -29,7 +29,6 @@ log = logging.getLogger(__name__)
 # ``import fgcore.predict`` loads no torch. trimesh and pyarrow are imported above: ``fgcore.sim``
 # (imported for the runner) loads both.
 torch = lazy("torch")
-o3d = lazy("open3d")
 geometry_field = lazy("fgcore.geometry.field")
 nsgf_infer = lazy("fgcore.nsgf.infer")
 pipeline = lazy("fgcore.transfer.pipeline")
@@ -72,18 +71,36 @@ class PredictResult:
         return T, fg_artifacts.arrow_to_poses(self.grasps.column("T_cam_gripper")), w
 
 
+CLEAN_FACE_FACTORS = (1.0, 2.0, 1.5, 3.0)
+"""``decimate`` tries these multiples of its face budget, in order, for a clean result."""
+
+
 def decimate(mesh, max_faces: int):
-    """Quadric decimation (open3d) of a trimesh to at most ``max_faces`` faces; the input when
-    decimation fails to give a usable mesh. Same frame, metres."""
-    m = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, np.float64)),
-                                  o3d.utility.Vector3iVector(np.asarray(mesh.faces, np.int32)))
-    d = m.simplify_quadric_decimation(target_number_of_triangles=int(max_faces))
-    d.remove_degenerate_triangles()
-    d.remove_unreferenced_vertices()
-    out = trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
-    if len(out.faces) < 4 or out.area <= 0:
-        return mesh
-    return out
+    """Quadric decimation (open3d) of a trimesh to about ``max_faces`` faces, same frame, metres.
+
+    The first of ``CLEAN_FACE_FACTORS`` x ``max_faces`` faces (below the mesh's own count) whose
+    result is clean (``fgcore.sim.decompose.is_clean``) is returned; when none is, the decimation
+    to ``max_faces`` as it is (the input when that is unusable). The simulator filter's CoACD runs
+    on this mesh: a self-intersecting one costs it its manifold pre-processing, 10-12 s instead of
+    1-3 s (4 of the 44 real objects' completed meshes at 4,000 faces, none at the first clean
+    multiple; docs/predict.md)."""
+    m = decompose.as_open3d(mesh)
+    first = None
+    for factor in CLEAN_FACE_FACTORS:
+        n = int(round(factor * max_faces))
+        if n >= len(mesh.faces) and first is not None:
+            continue
+        d = m.simplify_quadric_decimation(target_number_of_triangles=n)
+        d.remove_degenerate_triangles()
+        d.remove_unreferenced_vertices()
+        out = trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
+        if len(out.faces) < 4 or out.area <= 0:
+            out = mesh
+        if first is None:
+            first = out
+        if out is not mesh and decompose.is_clean(out):
+            return out
+    return first
 
 
 def below_table(T_world_gripper: np.ndarray, width: np.ndarray, clearance: float, infer_cfg) -> np.ndarray:

@@ -76,8 +76,7 @@ def decimated(mesh, max_faces: int):
     if max_faces <= 0 or len(mesh.faces) <= max_faces:
         return mesh
 
-    o3d_mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, dtype=np.float64)),
-                                         o3d.utility.Vector3iVector(np.asarray(mesh.faces, dtype=np.int32)))
+    o3d_mesh = as_open3d(mesh)
     for n in (max_faces, 2 * max_faces):
         if n >= len(mesh.faces):
             break
@@ -85,6 +84,20 @@ def decimated(mesh, max_faces: int):
         if small.is_watertight():
             return trimesh.Trimesh(np.asarray(small.vertices), np.asarray(small.triangles), process=True)
     return mesh
+
+
+def as_open3d(mesh):
+    """A trimesh (V, 3) vertices, (F, 3) faces -> an open3d TriangleMesh of them (float64, int32)."""
+    return o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(mesh.vertices, dtype=np.float64)),
+                                     o3d.utility.Vector3iVector(np.asarray(mesh.faces, dtype=np.int32)))
+
+
+def is_clean(mesh) -> bool:
+    """Whether a trimesh is what ``decimated`` accepts: edge- and vertex-manifold, closed and not
+    self-intersecting (open3d's ``is_watertight``). CoACD may skip its manifold pre-processing on
+    such a mesh; on another it voxel-remeshes it first, which on a completed mug took 10-12 s of a
+    decomposition that takes 1-3 s on a clean mesh (docs/sim.md)."""
+    return bool(as_open3d(mesh).is_watertight())
 
 
 def convex_parts(mesh, threshold: float = 0.05, max_hulls: int = 32, seed: int = 0, *, engine: str = "coacd",

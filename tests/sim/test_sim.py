@@ -262,7 +262,7 @@ def test_corrupt_cached_decomposition_is_rebuilt(tmp_path, monkeypatch):
 
 
 def test_decimation_keeps_the_surface_and_is_deterministic():
-    from fgcore.sim.decompose import decimated
+    from fgcore.sim.decompose import decimated, is_clean
 
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.03)  # 20,480 faces
     small = decimated(sphere, 2000)
@@ -273,6 +273,7 @@ def test_decimation_keeps_the_surface_and_is_deterministic():
     crossed = trimesh.util.concatenate([trimesh.creation.box([0.04, 0.01, 0.01]), trimesh.creation.box([0.01, 0.04, 0.01])])
     crossed = trimesh.Trimesh(*trimesh.remesh.subdivide_to_size(crossed.vertices, crossed.faces, 0.001))
     assert decimated(crossed, 200) is crossed  # two boxes through each other: never clean, kept as it is
+    assert is_clean(sphere) and is_clean(small) and not is_clean(crossed)  # the test decimated applies
 
 
 def test_decimated_fast_decomposition_has_its_own_cache_entry_and_keeps_the_cavity(tmp_path, monkeypatch):
