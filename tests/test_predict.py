@@ -606,7 +606,7 @@ def test_readme_api_example_runs(tiny_bundle, tmp_path, monkeypatch):
     assert (tmp_path / "grasps_cgn.npz").is_file() and "grasps" in namespace
 
 
-def _thin_cup(wall: float) -> "trimesh.Trimesh":
+def _thin_cup(wall: float):
     """A closed thin-walled cup (marching cubes of a 48^3 occupancy grid, ~21k faces, ~9 cm): like a
     completed mug, its quadric decimation to a few hundred faces folds the wall through itself."""
     import trimesh
