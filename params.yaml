@@ -332,7 +332,7 @@ predict:                    # `funcgrasp predict` (not a DVC stage; fgcore/predi
   min_points: 50            # fewest valid depth points in the mask
   table_clearance: 0.0      # m, grasps closer to the observed table are dropped
   check_table: true
-  mesh_faces: 4000          # completed mesh decimated to this many faces before transfer (0 = keep)
+  mesh_faces: 4000          # completed mesh decimated to this many faces before transfer (2, 1.5 or 3 x where that folds the mesh through itself; 0 = keep)
   scene_grasps: 300
   figure_grasps: 10
   max_cloud_points: 60000

@@ -34,9 +34,10 @@ class PredictConfig:
     check_table: bool = True
     """Drop grasps that go below the observed table plane (world z = 0)."""
     mesh_faces: int = 4000
-    """The completed mesh (MISE, ~30k faces) is decimated to at most this many faces (open3d
-    quadric decimation) before transfer: the simulator's convex decomposition of a new mesh each
-    frame dominates the time otherwise. 0 keeps the full mesh."""
+    """The completed mesh (MISE, ~30k faces) is decimated to this many faces (open3d quadric
+    decimation) before transfer, or to the first of 2, 1.5, 3 times as many whose result is clean
+    when this one folds through itself (``fgcore.predict.core.decimate``): the simulator's convex
+    decomposition of a new mesh each frame dominates the time otherwise. 0 keeps the full mesh."""
     scene_grasps: int = 300
     """Grippers drawn in scene.mcap (evenly spread over the ranking; the best 10 also one by one)."""
     figure_grasps: int = 10
