@@ -58,10 +58,12 @@ def knn(x: torch.Tensor, k: int) -> torch.Tensor:
     """(B, N, 3) -> (B, N, k) int64 indices of each point's k nearest points (itself included).
 
     A k-d tree per cloud (scipy): the graph needs no gradient, and a dense N x N distance matrix
-    with ``topk`` costs ~100x more on a CPU.
+    with ``topk`` costs ~100x more on a CPU. The queries run on every core (``workers=-1``: each
+    point's answer is computed alone, so the indices are the same with any number of threads;
+    ~17 % of a training step ran here on one core).
     """
     pts = x.detach().cpu().numpy()
-    idx = np.stack([cKDTree(p).query(p, k=k)[1].reshape(len(p), k) for p in pts])
+    idx = np.stack([cKDTree(p).query(p, k=k, workers=-1)[1].reshape(len(p), k) for p in pts])
     return torch.from_numpy(idx.astype(np.int64))
 
 

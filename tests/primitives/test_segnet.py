@@ -28,6 +28,15 @@ def test_knn_matches_brute_force():
     np.testing.assert_array_equal(np.sort(idx.numpy(), -1), np.sort(ref.numpy(), -1))
 
 
+def test_knn_is_the_same_with_one_query_thread():
+    """knn's queries run on every core; the indices, their order included, are the single-threaded ones."""
+    from scipy.spatial import cKDTree
+
+    x = torch.rand(3, 2048, 3, generator=torch.Generator().manual_seed(1))
+    one = np.stack([cKDTree(p).query(p, k=10, workers=1)[1] for p in x.numpy()])
+    np.testing.assert_array_equal(knn(x, 10).numpy(), one)
+
+
 def test_normalise_cloud_unit_diagonal():
     pts = np.random.default_rng(0).uniform([1, 2, 3], [1.1, 2.3, 3.2], size=(500, 3))
     x, centre, s = normalise_cloud(pts)
