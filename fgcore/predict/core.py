@@ -82,8 +82,8 @@ def decimate(mesh, max_faces: int):
     result is clean (``fgcore.sim.decompose.is_clean``) is returned; when none is, the decimation
     to ``max_faces`` as it is (the input when that is unusable). The simulator filter's CoACD runs
     on this mesh: a self-intersecting one costs it its manifold pre-processing, 10-12 s instead of
-    1-3 s (4 of the 44 real objects' completed meshes at 4,000 faces, none at the first clean
-    multiple; docs/predict.md)."""
+    1-3 s (4 of the 44 real objects' completed meshes fold at 4,000 faces; each decimated clean at
+    one of the multiples; docs/predict.md)."""
     m = decompose.as_open3d(mesh)
     first = None
     for factor in CLEAN_FACE_FACTORS:
