@@ -633,11 +633,11 @@ def _plain_decimation(mesh, n: int):
 
 def test_predict_decimates_to_the_first_clean_face_count():
     import trimesh
-    from fgcore.predict.core import CLEAN_FACE_FACTORS, decimate
+    from fgcore.predict.core import CLEAN_RETRY_FACTORS, decimate
     from fgcore.sim.decompose import is_clean
 
     cup = _thin_cup(0.08)
-    assert is_clean(cup) and CLEAN_FACE_FACTORS[:2] == (1.0, 2.0)
+    assert is_clean(cup) and CLEAN_RETRY_FACTORS[0] == 2.0
     assert not is_clean(_plain_decimation(cup, 200)) and is_clean(_plain_decimation(cup, 400))
     small = decimate(cup, 200)  # 200 faces fold the wall through itself, 2 x 200 do not
     assert is_clean(small) and 200 < len(small.faces) <= 400

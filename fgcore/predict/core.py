@@ -71,36 +71,39 @@ class PredictResult:
         return T, fg_artifacts.arrow_to_poses(self.grasps.column("T_cam_gripper")), w
 
 
-CLEAN_FACE_FACTORS = (1.0, 2.0, 1.5, 3.0)
-"""``decimate`` tries these multiples of its face budget, in order, for a clean result."""
+CLEAN_RETRY_FACTORS = (2.0, 1.5, 3.0)
+"""When the decimation to its face budget is not clean, ``decimate`` tries these multiples of it, in order."""
 
 
 def decimate(mesh, max_faces: int):
     """Quadric decimation (open3d) of a trimesh to about ``max_faces`` faces, same frame, metres.
 
-    The first of ``CLEAN_FACE_FACTORS`` x ``max_faces`` faces (below the mesh's own count) whose
-    result is clean (``fgcore.sim.decompose.is_clean``) is returned; when none is, the decimation
+    The first of ``max_faces`` and ``CLEAN_RETRY_FACTORS`` x ``max_faces`` faces (below the mesh's
+    own count) whose result is clean (``fgcore.sim.decompose.is_clean``) is returned; when none is, the decimation
     to ``max_faces`` as it is (the input when that is unusable). The simulator filter's CoACD runs
     on this mesh: a self-intersecting one costs it its manifold pre-processing, 10-12 s instead of
     1-3 s (4 of the 44 real objects' completed meshes fold at 4,000 faces; each decimated clean at
     one of the multiples; docs/predict.md)."""
     m = decompose.as_open3d(mesh)
-    first = None
-    for factor in CLEAN_FACE_FACTORS:
+    first = _tidy_decimation(m, max_faces, mesh)
+    if first is not mesh and decompose.is_clean(first):
+        return first
+    for factor in CLEAN_RETRY_FACTORS:  # decimated one at a time: the first clean one ends the search
         n = int(round(factor * max_faces))
-        if n >= len(mesh.faces) and first is not None:
-            continue
-        d = m.simplify_quadric_decimation(target_number_of_triangles=n)
-        d.remove_degenerate_triangles()
-        d.remove_unreferenced_vertices()
-        out = trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
-        if len(out.faces) < 4 or out.area <= 0:
-            out = mesh
-        if first is None:
-            first = out
+        out = _tidy_decimation(m, n, mesh) if n < len(mesh.faces) else mesh
         if out is not mesh and decompose.is_clean(out):
             return out
     return first
+
+
+def _tidy_decimation(m, n: int, mesh):
+    """open3d's quadric decimation of ``m`` (``mesh`` as an open3d mesh) to ``n`` faces, degenerate
+    triangles and unused vertices removed, as a trimesh; ``mesh`` itself when that is unusable."""
+    d = m.simplify_quadric_decimation(target_number_of_triangles=int(n))
+    d.remove_degenerate_triangles()
+    d.remove_unreferenced_vertices()
+    out = trimesh.Trimesh(np.asarray(d.vertices), np.asarray(d.triangles), process=True)
+    return mesh if len(out.faces) < 4 or out.area <= 0 else out
 
 
 def below_table(T_world_gripper: np.ndarray, width: np.ndarray, clearance: float, infer_cfg) -> np.ndarray:
