@@ -352,10 +352,74 @@ stages:
       - artifacts/transfer/${item.category}
     metrics:
       - artifacts/transfer/${item.category}.metrics.json
+  evaluate_real:
+    matrix:
+      category: ${base.categories}
+    cmd: funcgrasp evaluate_real --category ${item.category}
+    deps:
+      - artifacts/annotate_source/${item.category}
+      - artifacts/fit_source/${item.category}
+      - artifacts/train_pose/${item.category}
+      - artifacts/train_completion/${item.category}
+      - artifacts/train_segmentation/${item.category}
+      - fgcore/baselines
+      - fgcore/geometry
+      - fgcore/nsgf
+      - fgcore/predict
+      - fgcore/primitives
+      - fgcore/sim
+      - fgcore/transfer
+      - fgcore/views
+      - fgcore/viz
+      - fgcore/acronym.py
+      - fgcore/artifacts.py
+      - fgcore/categories.py
+      - fgcore/checkpoint.py
+      - fgcore/config.py
+      - fgcore/dataset/__init__.py
+      - fgcore/dataset/canonical.py
+      - fgcore/dataset/objects.py
+      - fgcore/errors.py
+      - fgcore/evaluation/__init__.py
+      - fgcore/evaluation/protocol.py
+      - fgcore/evaluation/real.py
+      - fgcore/evaluation/real_summary.py
+      - fgcore/evaluation/stats.py
+      - fgcore/grasps.py
+      - fgcore/gripper.py
+      - fgcore/lazy.py
+      - fgcore/observation.py
+      - fgcore/render/__init__.py
+      - fgcore/render/camera.py
+      - fgcore/render/config.py
+      - fgcore/render/noise.py
+      - fgcore/render/raycast.py
+      - fgcore/render/render.py
+      - fgcore/schemas.py
+      - fgcore/transforms.py
+      - params/sim_split.yaml
+      - stages/evaluate_real.py
+    params:
+      - base.seed
+      - base.threads
+      - categories.${item.category}
+      - evaluate_real
+      - predict
+      - transfer
+      - sim
+      - infer_geometry
+      - render
+      - gripper
+    outs:
+      - artifacts/evaluate_real/${item.category}
+    metrics:
+      - artifacts/evaluate_real/${item.category}.metrics.json:
+          cache: false
   evaluate:
     cmd: funcgrasp evaluate
     deps:
       - artifacts/transfer
+      - artifacts/evaluate_real
       - artifacts/augment/objects.parquet
       - artifacts/augment/meshes
       - artifacts/render/views.parquet

@@ -320,6 +320,16 @@ evaluate:                   # simulation on the true meshes (fgcore/evaluation)
   methods: [funcgrasp, fixed_transfer, antipodal_cloud]
   modes: [executed, canonical]
   open_start: true          # gripper fully open at the start (the calibrated protocol); false = start at the predicted width
+evaluate_real:              # the real test set: predict on real ACRONYM objects vs their FleX labels (fgcore/evaluation/real.py, docs/evaluation.md)
+  root: auto                # auto = ../shared/data/acronym_more when present (licensed, not in the repository), else recorded as absent; "" = off
+  split: all                # all | tune | val (params/sim_split.yaml: tune settings on tune, report val)
+  views: 1                  # views per object
+  radius: 0.02              # m, a prediction within this of a successful FleX label counts
+  simulate: false           # also simulate on the true meshes (~25 min of cold CoACD for 45 objects; cached after)
+  simulate_baseline: true   # with simulate: the antipodal baseline too
+  max_scored: 40            # with simulate: grasps simulated per view and method
+  up: detect                # detect (from the shape) | registry (the category's up_axis)
+  limit: 0                  # at most this many objects per category (0 = all)
 predict:                    # `funcgrasp predict` (not a DVC stage; fgcore/predict.py PredictConfig)
   segment:                  # table-top segmentation when no mask is given
     plane_distance: 0.008   # m, RANSAC inlier distance of the table plane

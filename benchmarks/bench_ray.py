@@ -138,7 +138,7 @@ def paper_projection(rate_per_cpu: float, efficiency: float, cores_per_machine: 
     paper = merged("paper", ROOT)
     n_test = sum(int(round(paper["augment"].get("test_fraction", 0.2) * n)) * VARIANTS[c] for c, n in paper["augment"]["n_base"].items())
     ev = json.loads((ROOT / "artifacts" / "evaluate" / "metrics.json").read_text())
-    per_object = sum(mode["avg"]["grasps_per_object"] for method in ev.values() for mode in method.values())
+    per_object = sum(mode["avg"]["grasps_per_object"] for name, method in ev.items() if name != "real" for mode in method.values())
     tr = [json.loads(p.read_text()) for p in sorted((ROOT / "artifacts" / "transfer").glob("*.metrics.json"))]
     verify = yaml.safe_load((ROOT / "params.yaml").read_text())["transfer"]["verify_top"]
     per_target = float(np.mean([m["mean_n_transferred"] for m in tr])) + verify

@@ -60,6 +60,7 @@ SECTIONS: dict[str, str] = {
     "train_segmentation": "fgcore.primitives.config:TrainSegmentationConfig",
     "transfer": "fgcore.transfer.pipeline:TransferConfig",
     "evaluate": "fgcore.evaluation.run:EvaluateConfig",
+    "evaluate_real": "fgcore.evaluation.real:EvaluateRealConfig",
     "predict": "fgcore.predict:PredictConfig",
 }
 """Every params.yaml section and the config class that owns it (``module:Class``, imported lazily

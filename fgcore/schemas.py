@@ -218,3 +218,37 @@ EVAL_SCHEMA = schema(
     ],
 )
 """One row per scored grasp. n_valid: the object's number of valid grasps for that method."""
+
+
+# ---- written by fgcore/evaluation/real.py
+
+REAL_SCORES = [
+    ("precision", pa.float64()), ("coverage", pa.float64()), ("best_hit", pa.bool_()), ("top10_precision", pa.float64()),
+    ("median_nearest_label_m", pa.float64()), ("n_pred", pa.int64()), ("n_success_labels", pa.int64()),
+    ("sim_success", pa.float64()), ("sim_best", pa.bool_()), ("sim_scored", pa.int64()), ("sim_reasons", pa.string()),
+]
+REAL_SCHEMA = schema(
+    "evaluate_real/v1",
+    [
+        pa.field("object", pa.string(), nullable=False),
+        pa.field("category", pa.string(), nullable=False),
+        pa.field("half", pa.string(), nullable=False),
+        pa.field("view", pa.string(), nullable=False),
+        pa.field("up_axis", pa.string()),
+        pa.field("flex_success_rate", pa.float64()),
+        pa.field("pose_error_deg", pa.float64()),
+        pa.field("up_error_deg", pa.float64()),
+        pa.field("symmetric", pa.bool_()),
+        pa.field("pose_error_cm", pa.float64()),
+        *[pa.field(name, t) for name, t in REAL_SCORES],
+        *[pa.field(f"antipodal_{name}", t) for name, t in REAL_SCORES],
+    ],
+)
+"""evaluate_real/v1: one row per view of a real ACRONYM object. ``half``: its half of
+params/sim_split.yaml (tune / val, "" if in neither). Scores of FuncGrasp's grasps and, prefixed
+``antipodal_``, the antipodal baseline's on the same view: label precision / coverage against the
+object's successful FleX labels within the stage's radius (m, mean control-point distance), best
+and top-10 hits, median distance of a prediction to its nearest label (m), prediction and label
+counts; with ``simulate``: ``sim_success`` of the scored sample on the true mesh, ``sim_best``
+(the rank-0 grasp), ``sim_scored``, ``sim_reasons`` (JSON {reason: count}); null where not run.
+Pose errors in deg / cm (``up_error_deg``: the up axis alone, symmetric categories' only)."""

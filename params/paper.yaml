@@ -34,3 +34,5 @@ transfer:
   fit: {iterations: 40}
 evaluate:
   max_scored: 0                        # score every valid grasp
+evaluate_real:
+  simulate: true                       # the real test set in the simulator too (its decompositions take ~25 min on 2 cores once)

@@ -51,3 +51,5 @@ transfer:
   infer: {n_points: 1000}
 evaluate:
   max_scored: 8
+evaluate_real:
+  limit: 1              # one real object per category where ../shared/data is present

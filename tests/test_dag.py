@@ -78,7 +78,8 @@ def _stages() -> dict:
 
 @pytest.mark.parametrize("name", list(_stages()))
 def test_stage_code_deps_match_the_import_graph(name):
-    deps = [Path(d) for d in _stages()[name]["deps"] if not d.startswith("artifacts/")]
+    # artifacts/ and params/ entries are data the stage reads (params/sim_split.yaml: the real set's halves), not code
+    deps = [Path(d) for d in _stages()[name]["deps"] if not d.startswith(("artifacts/", "params/"))]
     driver = Path("stages") / f"{name}.py"
     assert driver in deps, f"{name}: deps must list {driver}"
     used = import_closure(ROOT / driver) - {Path("fgcore/__init__.py")}

@@ -107,6 +107,20 @@ def test_every_stage_output_exists_and_is_readable(tiny_project):
         g = read_grasps(f)
         assert sorted(g.column("rank").to_pylist()) == list(range(g.num_rows)), f
     assert any(read_grasps(f).num_rows > 0 for f in files if f.name == "antipodal_cloud.parquet")
+    # the real test set: one ACRONYM mug (params/tiny.yaml's limit) where ../shared/data is present, else recorded absent
+    from fgcore.artifacts import read_table
+    from fgcore.evaluation.real import DEFAULT_ROOT
+    from fgcore.schemas import REAL_SCHEMA
+
+    real = json.loads((a / "evaluate_real" / "mug.metrics.json").read_text())
+    n_rows = read_table(a / "evaluate_real" / "mug" / "rows.parquet", REAL_SCHEMA).num_rows
+    ev = json.loads((a / "evaluate" / "metrics.json").read_text())["real"]
+    report = (a / "evaluate" / "report.md").read_text()
+    if any(DEFAULT_ROOT.glob("grasps/Mug_*.h5")):
+        assert real["available"] and real["objects"] == 1 and n_rows == 1 and ev["available"]
+        assert 0.0 <= ev["all"]["label_precision"] <= 1.0 and "| mug | FuncGrasp |" in report
+    else:
+        assert not real["available"] and n_rows == 0 and not ev["available"] and "No real data" in report
 
 
 @pytest.mark.slow
@@ -114,6 +128,8 @@ def test_metrics_in_range_and_status_clean(tiny_project):
     m = json.loads((tiny_project / "artifacts" / "evaluate" / "metrics.json").read_text())
     assert "funcgrasp" in m and "executed" in m["funcgrasp"]
     for method, modes in m.items():
+        if method == "real":  # the real test set's headline figures (evaluate_real), not a method
+            continue
         for mode, cats in modes.items():
             for cat, v in cats.items():
                 if cat == "avg":

@@ -80,7 +80,8 @@ def _is_param(key: str, sections: Iterable[str]) -> bool:
     return any(key == s or key.startswith(s + ".") for s in sections)
 
 
-CHANGED_SECTIONS = ("gripper", "annotate_source", "fit_source", "transfer", "evaluate", "sim")
+CHANGED_SECTIONS = ("gripper", "augment", "render", "annotate_source", "train_pose", "train_completion", "infer_geometry", "fit_source",
+                    "fit_primitives", "train_segmentation", "transfer", "evaluate", "evaluate_real", "predict", "sim")
 """The params sections whose changes the experiments table lists (``gripper`` is a top-level value)."""
 
 
@@ -155,12 +156,39 @@ def experiments_markdown(rows: list[dict], categories: tuple[str, ...], baseline
              "Written by `funcgrasp experiments` from `dvc exp show`.", ""]
     for mode in modes:
         parts.append(markdown_table(summary, mode, categories, titles.get(mode, mode)))
+    parts += real_markdown(rows)
     diff = changed_params(rows, base)
     parts += ["### What each experiment changed", "", "| experiment | parameters (vs " + baseline_name + ") |", "|---|---|"]
     for name in names:
         text = ", ".join(f"`{k}={_fmt(v)}`" for k, v in sorted(diff[name].items()))
         parts.append(f"| {name} | {text or ('(baseline)' if name == baseline_name else 'none')} |")
     return "\n".join(parts) + "\n"
+
+
+REAL_COLUMNS = (("label_precision", "label precision"), ("coverage_mean", "coverage"), ("best_grasp_hit_rate", "best near a label"),
+                ("grasps_per_view", "grasps/view"), ("sim_omni", "sim omni"), ("sim_best", "sim best"),
+                ("antipodal_label_precision", "antipodal precision"), ("antipodal_sim_omni", "antipodal sim omni"))
+"""The real test set's headline figures (``artifacts/evaluate/metrics.json`` ``real.<half>``) shown per experiment."""
+
+
+def real_markdown(rows: list[dict]) -> list[str]:
+    """Lines of the real-set table over experiments (validation half, then tuning half; "-" where a
+    figure was not measured, e.g. sim omni without ``evaluate_real.simulate``); [] when no row has one."""
+    lines = []
+    for half, title in (("val", "validation half"), ("tune", "tuning half")):
+        got = [(_name(r), unflatten(r, "real").get(half)) for r in rows]
+        got = [(n, v) for n, v in got if v]
+        if not got:
+            continue
+        if not lines:
+            lines = ["### Real shapes (`evaluate_real`), per experiment", ""]
+        lines += [f"{title.capitalize()}:", "", "| experiment | " + " | ".join(c for _, c in REAL_COLUMNS) + " |",
+                  "|---|" + "---|" * len(REAL_COLUMNS)]
+        for name, v in got:
+            cells = [("-" if k not in v else f"{v[k]:.0f}" if k == "grasps_per_view" else f"{100 * v[k]:.1f} %") for k, _ in REAL_COLUMNS]
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return lines
 
 
 def exp_rows(repo: str | None = None, rev: str | None = None) -> list[dict]:

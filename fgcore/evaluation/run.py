@@ -18,14 +18,15 @@ import numpy as np
 import pyarrow as pa
 from tqdm import tqdm
 
-from fgcore.artifacts import atomic_dir, fixed_list_to_numpy, read_table, require, safe_name, write_json, write_table
+from fgcore.artifacts import atomic_dir, beside, fixed_list_to_numpy, read_json, read_table, require, safe_name, write_json, write_table
 from fgcore.config import BaseConfig, check, rng as make_rng
 from fgcore.dataset.objects import load_mesh, read_objects
 from fgcore.evaluation.protocol import EVAL_SCHEMA, executed_poses, score, scoring_sample, table_collisions
+from fgcore.evaluation.real_summary import headline, report_section, rows_from_table, summarize_halves
 from fgcore.evaluation.report import markdown_table, summarize
 from fgcore.grasps import poses_and_widths, read_grasps
 from fgcore.lazy import lazy
-from fgcore.schemas import TARGETS_SCHEMA
+from fgcore.schemas import REAL_SCHEMA, TARGETS_SCHEMA
 from fgcore.sim import make_runner
 from fgcore.sim.runner import prefetch_decompositions
 from fgcore.views import read_view_index
@@ -132,14 +133,17 @@ def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: P
         rows += evaluate_category(base, cfg, sim_config, runner, category, artifacts / "transfer" / category, meshes, poses)
     table = pa.Table.from_pylist(rows, schema=EVAL_SCHEMA)
     summary = summarize(table, tuple(base.categories))
+    real_rows, real_why = real_set(base, artifacts)
+    real = summarize_halves(real_rows)
     with atomic_dir(out_dir) as tmp:
         write_table(table, EVAL_SCHEMA, tmp / "results.parquet")
-        write_json(summary, tmp / "metrics.json")
+        write_json(summary | {"real": headline(real) | {"available": bool(real_rows)}}, tmp / "metrics.json")
         report = ["# FuncGrasp evaluation (simulation, true meshes)", ""]
         for mode, title in (("executed", "Executed through the estimated pose (as a robot would)"),
                             ("canonical", "Canonical frame (transfer quality without pose error)")):
             if mode in cfg.modes:
                 report.append(markdown_table(summary, mode, tuple(base.categories), title))
+        report.append(report_section(real, " ".join(real_why)))
         (tmp / "report.md").write_text("\n".join(report))
         plot_rows = _plot_rows(summary)
         (tmp / "plots").mkdir()
@@ -147,6 +151,21 @@ def run_evaluate(base: BaseConfig, cfg: EvaluateConfig, sim_config, artifacts: P
         write_json(plot_rows["grasps"], tmp / "plots" / "grasps.json")
         _bar_chart(summary, tuple(base.categories), tmp / "success.png")
     return summary
+
+
+def real_set(base: BaseConfig, artifacts: Path) -> tuple[list[dict], list[str]]:
+    """The ``evaluate_real`` rows of every category (``artifacts/evaluate_real/<c>/rows.parquet``)
+    and, for the categories without any, why (their metrics' ``why_not``, or that the stage has not run)."""
+    rows, why = [], []
+    for category in base.categories:
+        folder = artifacts / "evaluate_real" / category
+        got = rows_from_table(read_table(folder / "rows.parquet", REAL_SCHEMA)) if (folder / "rows.parquet").is_file() else []
+        rows += got
+        if not got:
+            m = beside(folder, "metrics.json")
+            why.append(f"{category}: {read_json(m).get('why_not') or 'no objects'}" if m.is_file() else
+                       f"{category}: not run (`dvc repro evaluate_real@{category}`).")
+    return rows, why
 
 
 def _plot_rows(summary: dict) -> dict:

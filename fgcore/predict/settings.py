@@ -91,17 +91,19 @@ def load_settings(params: str | Path | None) -> Settings:
     ``infer_geometry``, and ``gripper``, made the active one; every missing section takes its
     defaults). ``None``: all defaults."""
     data = load_params(params) if params is not None else {}
-    gripper.activate(data.get("gripper"))  # the hand of the predicted grasps (and the filter's)
-    predict = from_dict(PredictConfig, data.get("predict"), "predict")
-    transfer = from_dict(transfer_pipeline.TransferConfig, data.get("transfer"), "transfer")
-    if predict.filter_decomposition_effort:
-        transfer = dataclasses.replace(transfer, filter_decomposition_effort=predict.filter_decomposition_effort)
-    return Settings(
-        base=load_base(data),
-        predict=predict,
-        transfer=transfer,
-        sim=from_dict(SimConfig, data.get("sim"), "sim"),
-        geometry=from_dict(InferGeometryConfig, data.get("infer_geometry"), "infer_geometry"),
-    )
+    return make_settings(load_base(data), data.get("predict"), data.get("transfer"), data.get("sim"), data.get("infer_geometry"),
+                         data.get("gripper"))
+
+
+def make_settings(base, predict=None, transfer=None, sim=None, infer_geometry=None, hand=None) -> Settings:
+    """``Settings`` from a loaded ``base`` and the raw params sections (mappings or None for the
+    defaults); ``hand`` (the ``gripper`` section) is made the active gripper."""
+    gripper.activate(hand)  # the hand of the predicted grasps (and the filter's)
+    predict_cfg = from_dict(PredictConfig, predict, "predict")
+    transfer_cfg = from_dict(transfer_pipeline.TransferConfig, transfer, "transfer")
+    if predict_cfg.filter_decomposition_effort:
+        transfer_cfg = dataclasses.replace(transfer_cfg, filter_decomposition_effort=predict_cfg.filter_decomposition_effort)
+    return Settings(base=base, predict=predict_cfg, transfer=transfer_cfg, sim=from_dict(SimConfig, sim, "sim"),
+                    geometry=from_dict(InferGeometryConfig, infer_geometry, "infer_geometry"))
 
 

@@ -90,3 +90,18 @@ def test_no_metrics_or_unknown_baseline_is_a_clear_error():
         experiments_markdown([{"Experiment": "workspace"}], ("mug",))
     with pytest.raises(FuncGraspError, match="no experiment named 'nope'"):
         experiments_markdown([row("workspace", 0.7, {})], ("mug",), baseline_name="nope")
+
+
+def test_real_set_table_per_experiment_with_dashes_for_what_was_not_measured():
+    real = {"val": {"label_precision": 0.906, "coverage_mean": 0.417, "best_grasp_hit_rate": 0.833, "grasps_per_view": 745.8,
+                    "antipodal_label_precision": 0.874},
+            "tune": {"label_precision": 0.955, "coverage_mean": 0.421, "best_grasp_hit_rate": 0.9, "grasps_per_view": 809.0,
+                     "sim_omni": 0.811, "sim_best": 0.778, "antipodal_label_precision": 0.9}, "available": True}
+    rows = [flat("real.", real, row("workspace", 0.7, {})), row("no-real", 0.6, {"augment.source": "shapenet"})]
+    md = experiments_markdown(rows, ("mug",))
+    assert "| workspace | 90.6 % | 41.7 % | 83.3 % | 746 | - | - | 87.4 % | - |" in md
+    assert "| workspace | 95.5 % | 42.1 % | 90.0 % | 809 | 81.1 % | 77.8 % | 90.0 % | - |" in md
+    assert md.index("Validation half") < md.index("Tuning half") < md.index("### What each")
+    assert "no-real |" not in md.split("### What each")[0]  # an experiment without real figures has no real row
+    assert "| no-real | `augment.source=shapenet` |" in md
+    assert "### Real shapes" not in experiments_markdown([row("workspace", 0.7, {})], ("mug",))

@@ -1,10 +1,10 @@
-"""The label scores of benchmarks/real_labels.py: known answers on hand-made poses."""
+"""The label scores of fgcore.evaluation.real (benchmarks/real_labels.py, the evaluate_real stage): known answers on hand-made poses."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from benchmarks.real_labels import label_scores, pairwise_distance
+from fgcore.evaluation.real import label_scores, pairwise_distance
 from fgcore.gripper import grasp_distance
 
 
@@ -41,7 +41,7 @@ def test_precision_and_coverage_known_answers():
 def test_summary_with_simulation_known_answers():
     """Omni is the mean over views of the scored sample's success (a view without grasps counts
     0), best the top grasp's success over views; the antipodal baseline is summarised alike."""
-    from benchmarks.real_labels import markdown, summarize
+    from fgcore.evaluation.real_summary import markdown, summarize
 
     def row(cat, n_pred, sim_success, scored, best, precision=0.5):
         r = {"category": cat, "n_pred": n_pred, "precision": precision if n_pred else None, "coverage": 0.2, "best_hit": bool(best),
