@@ -288,6 +288,7 @@ transfer:                   # NSGF transfer to targets + the two baselines (fgco
   width_from_completion: true   # false = ablation A1 (coarse width)
   verify_top: 10            # the 10 best-ranked grasps simulated on the completed mesh; those that hold go first (0 = rank by confidence only)
   verify_perturbations: 4   # each verified grasp also simulated under this many object-pose errors; those holding more go first (0 = off)
+  verify_order: torque_arm  # ties among equally verified grasps: torque_arm (smallest lever of gravity about the closing axis first) | confidence
   verify_translation: 0.005 # m, shift of each pose error
   verify_rotation_deg: 5.0  # deg, turn of each pose error
   max_contact_shift: 0.02

@@ -42,7 +42,7 @@ from fgcore.errors import FuncGraspError
 from fgcore.grasps import make_grasps_table, poses_and_widths, take_ranked
 from fgcore.nsgf.fit import FitConfig, fit_nsgf
 from fgcore.geometry.sampling import sample_surface
-from fgcore.nsgf.infer import InferConfig, check_rolls, infer_grasps, roll_free
+from fgcore.nsgf.infer import InferConfig, as_table_plane, check_rolls, infer_grasps, roll_free
 from fgcore.nsgf.model import build_model
 from fgcore.nsgf.targets import TargetConfig, build_targets, check_mesh
 from fgcore.primitives.infer import primitive_centres
@@ -53,6 +53,10 @@ from fgcore.transfer.primitive_transfer import select_per_primitive, transfer_gr
 from fgcore.nsgf.surface import closest_fn, exit_fn
 
 log = logging.getLogger(__name__)
+
+
+VERIFY_ORDERS = ("confidence", "torque_arm")
+"""``TransferConfig.verify_order``'s choices."""
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,14 @@ class TransferConfig:
     the object turned by ``verify_rotation_deg`` about a random axis through its origin and shifted
     by ``verify_translation`` in a random direction); among the grasps that hold at the estimated
     pose, those that hold under more of the errors go first (0 = the estimated pose only)."""
+    verify_order: str = "torque_arm"
+    """How the verification orders grasps it ranks equal (held at the estimate and under as many
+    pose errors): ``torque_arm`` (smallest ``gravity_torque_arm`` first: the lever of gravity about
+    the closing axis, which a two-finger grasp resists only by its pads' torsional friction; on the
+    real tuning half it separates the simulator's failures within objects with AUC 0.67, the
+    confidence 0.46, ``benchmarks/real_failure_features.py``) or ``confidence`` (the NSGF's
+    shape-aware confidence, the order before 25 Dec 2026). Table I's best grasp 97.2 -> 100 %, the
+    real validation half's best grasp near a FleX label 83.3 -> 88.9 % (docs/nsgf.md)."""
     verify_translation: float = 0.005
     """m, the shift of each ``verify_perturbations`` pose error (the pose net's test translation
     error: median 0.1-0.5 cm)."""
@@ -137,6 +149,7 @@ class TransferConfig:
         check(self.max_contact_shift > 0, "max_contact_shift", "must be > 0")
         check(self.verify_top >= 0, "verify_top", "must be >= 0")
         check(self.verify_perturbations >= 0, "verify_perturbations", "must be >= 0")
+        check(self.verify_order in VERIFY_ORDERS, "verify_order", f"expected one of {', '.join(VERIFY_ORDERS)}, got {self.verify_order!r}")
         check(self.verify_translation >= 0, "verify_translation", "must be >= 0")
         check(0 <= self.verify_rotation_deg < 180, "verify_rotation_deg", "must be in [0, 180)")
         check(self.filter_decomposition_threshold > 0, "filter_decomposition_threshold", "must be > 0")
@@ -223,13 +236,30 @@ def pose_errors(n: int, translation: float, rotation_deg: float, rng: np.random.
     return D
 
 
-def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False, rng: np.random.Generator | None = None):
+def centre_of_mass(mesh) -> np.ndarray:
+    """(3,) a mesh's centre of mass (uniform density; its bounding-box centre if it is not closed), its frame."""
+    return np.asarray(mesh.center_mass if mesh.is_watertight else mesh.bounding_box.centroid, np.float64)
+
+
+def gravity_torque_arm(T_obj_gripper: np.ndarray, width: np.ndarray, com: np.ndarray, down: np.ndarray) -> np.ndarray:
+    """(N,) |((com - c) x down) . x| (m) of (N, 4, 4) grasps with openings (N,): the lever of the
+    object's weight about each grasp's closing axis x through the middle c of its contacts;
+    ``com`` (3,) the centre of mass and ``down`` (3,) the unit gravity direction, all in one frame."""
+    T = np.asarray(T_obj_gripper, np.float64).reshape(-1, 4, 4)
+    r = np.asarray(com, np.float64) - gripper.contacts(T, width).mean(axis=1)
+    return np.abs(np.einsum("ij,ij->i", np.cross(r, np.asarray(down, np.float64)), T[:, :3, 0]))
+
+
+def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress: bool = False, rng: np.random.Generator | None = None,
+               down: np.ndarray | None = None):
     """Simulate the ``cfg.verify_top`` best-ranked grasps on the completed ``mesh`` and move the
     ones that hold to the front -> (table, how many held, how many held under every pose error).
 
     With ``cfg.verify_perturbations`` P > 0 (``rng`` draws the errors, ``pose_errors``) each is
     also simulated with the object moved by P pose errors; the order is then: held at the
-    estimate first, and within each group more errors held first; ties keep confidence order.
+    estimate first, and within each group more errors held first; ties keep confidence order, or
+    with ``cfg.verify_order: torque_arm`` go smallest ``gravity_torque_arm`` first (``down``: the
+    gravity direction in the mesh frame, default -z).
     """
     T, w = poses_and_widths(table)
     k = min(cfg.verify_top, len(T))
@@ -242,7 +272,10 @@ def verify_top(table, mesh, cfg: TransferConfig, filter_config, runner, progress
     res = run_trials(mesh, T_all, w_all, filter_config, runner, progress=progress)
     held = np.array([r.success for r in res], dtype=bool).reshape(n_err + 1, k)
     robust = held[1:].sum(axis=0)
-    order = np.lexsort((np.arange(k), -robust, ~held[0]))
+    tie = np.arange(k, dtype=np.float64)  # confidence order: the table's
+    if cfg.verify_order == "torque_arm":
+        tie = gravity_torque_arm(T[:k], w[:k], centre_of_mass(mesh), np.array([0.0, 0.0, -1.0]) if down is None else down)
+    order = np.lexsort((np.arange(k), tie, -robust, ~held[0]))
     order = np.concatenate([order, np.arange(k, len(T))])
     return take_ranked(table, order), int(held[0].sum()), int(held.all(axis=0).sum())
 
@@ -382,6 +415,8 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
     times["s_finetune"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    plane = as_table_plane(table)
+    down = np.array([0.0, 0.0, -1.0]) if plane is None else -plane[:3]
     table, inf = infer_grasps(model, mesh, f, o, c, infer_config(cfg), rng, scale=shape_field.scale, table=table, object_id=object_id, origin="funcgrasp",
                               observed=observed)
     times["s_infer"] = time.perf_counter() - t
@@ -389,7 +424,7 @@ def transfer_target(source: Source, mesh, shape_field, seg_model, cfg: TransferC
 
     t = time.perf_counter()
     if cfg.verify_top and cfg.sim_filter and table.num_rows:
-        table, stats["n_verified_top"], stats["n_verified_robust"] = verify_top(table, mesh, cfg, filter_config, runner, progress, rng)
+        table, stats["n_verified_top"], stats["n_verified_robust"] = verify_top(table, mesh, cfg, filter_config, runner, progress, rng, down)
     times["s_verify"] = time.perf_counter() - t
 
     fixed = None

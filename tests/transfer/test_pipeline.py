@@ -114,7 +114,7 @@ def test_verify_top_with_pose_errors_puts_the_robust_grasp_first(monkeypatch):
     """Two top grasps on a box that both hold at the estimated pose: one 1 cm from the box's edge,
     one across its middle. Under the pose errors "1.5 cm towards the edge" and "1.5 cm away" the
     edge grasp's fingers slide off the box in the first; the middle one holds in both, so it goes
-    first (without errors: confidence order)."""
+    first (without errors and with ``verify_order: confidence``: confidence order)."""
     import fgcore.transfer.pipeline as pipeline
     from fgcore.grasps import make_grasps_table
 
@@ -122,7 +122,7 @@ def test_verify_top_with_pose_errors_puts_the_robust_grasp_first(monkeypatch):
     p = np.array([[-0.02, 0.05, 0.0], [-0.02, 0.0, 0.0]])
     T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (2, 1)), np.tile([1.0, 0, 0], (2, 1)), np.full(2, 0.04))
     table = make_grasps_table(T, np.full(2, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4.0]), rank=np.arange(2))
-    cfg0 = TransferConfig(verify_top=2, verify_perturbations=0)
+    cfg0 = TransferConfig(verify_top=2, verify_perturbations=0, verify_order="confidence")
     plain, held, robust = pipeline.verify_top(table, box, cfg0, SimConfig(), SerialRunner(), rng=np.random.default_rng(0))
     assert held == 2 and robust == 2 and plain.column("confidence").to_pylist() == [5.0, 4.0]
     shifts = np.tile(np.eye(4), (2, 1, 1))
@@ -190,3 +190,38 @@ def test_map_targets_on_a_two_node_ray_cluster_equals_local(source, ray_cluster,
         assert a[0] is None and b[0] is None
         assert a[1].equals(b[1]) and a[2].equals(b[2])
         assert a[3].keys() == b[3].keys() and all(torch.equal(a[3][k], b[3][k]) for k in a[3])
+
+
+def test_gravity_torque_arm_known_answers():
+    from fgcore.transfer.pipeline import gravity_torque_arm
+
+    # top-down grasps closing along x with their contacts' middle at (0, y, 0): weight along -z at the origin
+    p = np.array([[-0.02, 0.0, 0.0], [-0.02, 0.03, 0.0], [-0.02, -0.05, 0.01]])
+    T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (3, 1)), np.tile([1.0, 0, 0], (3, 1)), np.full(3, 0.04))
+    np.testing.assert_allclose(gravity_torque_arm(T, np.full(3, 0.04), np.zeros(3), np.array([0, 0, -1.0])), [0.0, 0.03, 0.05], atol=1e-12)
+    # gravity along the closing axis turns nothing about it
+    np.testing.assert_allclose(gravity_torque_arm(T, np.full(3, 0.04), np.zeros(3), np.array([1.0, 0, 0])), 0.0, atol=1e-12)
+
+
+def test_verify_order_torque_arm_puts_the_grasp_nearer_the_weight_first():
+    """Two top-down grasps on a box that both hold: 4 cm off its centre (higher confidence) and
+    across its middle. ``verify_order: torque_arm`` puts the middle one first, ``confidence`` the other."""
+    from fgcore.errors import ConfigError
+    from fgcore.grasps import make_grasps_table
+    from fgcore.transfer.pipeline import verify_top
+
+    box = trimesh.creation.box([0.04, 0.12, 0.04])
+    p = np.array([[-0.02, 0.04, 0.0], [-0.02, 0.0, 0.0]])
+    T = gripper.grasp_pose(p, np.tile([0, 0, -1.0], (2, 1)), np.tile([1.0, 0, 0], (2, 1)), np.full(2, 0.04))
+    table = make_grasps_table(T, np.full(2, 0.04), origin="funcgrasp", confidence=np.array([5.0, 4.0]), rank=np.arange(2))
+    by = {}
+    for order in ("confidence", "torque_arm"):
+        out, held, _ = verify_top(table, box, TransferConfig(verify_top=2, verify_perturbations=0, verify_order=order), SimConfig(),
+                                  SerialRunner(), down=np.array([0.0, 0.0, -1.0]))
+        assert held == 2
+        by[order] = out.column("confidence").to_pylist()
+    assert by == {"confidence": [5.0, 4.0], "torque_arm": [4.0, 5.0]}
+    with pytest.raises(ConfigError, match="transfer.verify_order"):
+        from fgcore.config import from_dict
+
+        from_dict(TransferConfig, {"verify_order": "height"}, "transfer")
