@@ -118,7 +118,9 @@ def test_every_stage_output_exists_and_is_readable(tiny_project):
     report = (a / "evaluate" / "report.md").read_text()
     if any(DEFAULT_ROOT.glob("grasps/Mug_*.h5")):
         assert real["available"] and real["objects"] == 1 and n_rows == 1 and ev["available"]
-        assert 0.0 <= ev["all"]["label_precision"] <= 1.0 and "| mug | FuncGrasp |" in report
+        assert 0.0 <= ev["all"]["coverage_mean"] <= 1.0 and "| mug | FuncGrasp |" in report
+        p = ev["all"]["label_precision"]  # None where the tiny networks found no grasp on the real mug
+        assert (p is None) == (ev["all"]["grasps_per_view"] == 0) and (p is None or 0.0 <= p <= 1.0)
     else:
         assert not real["available"] and n_rows == 0 and not ev["available"] and "No real data" in report
 
