@@ -38,6 +38,7 @@ import trimesh
 from fgcore import gripper
 from fgcore.evaluation.protocol import score, scoring_sample, table_collisions
 from fgcore.evaluation.real import DEFAULT_ROOT, canonical_object, real_files
+from fgcore.transfer.pipeline import centre_of_mass, gravity_torque_arm
 from fgcore.transforms import invert
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,11 +53,10 @@ def grasp_features(mesh: trimesh.Trimesh, T: np.ndarray, width: np.ndarray, down
     """Per-grasp features (see the module docstring) of (N, 4, 4) grasps ``T`` with openings ``width``
     (N,) on ``mesh``, all in one frame; ``down`` (3,) the unit gravity direction in it."""
     spec = gripper.active()
-    com = mesh.center_mass if mesh.is_watertight else mesh.bounding_box.centroid
-    c = gripper.contacts(T, width).mean(axis=1)
+    com = centre_of_mass(mesh)
+    torque = gravity_torque_arm(T, width, com, down)
     x, z = T[:, :3, 0], T[:, :3, 2]
-    r = com - c
-    torque = np.abs(np.einsum("ij,ij->i", np.cross(r, down), x))
+    r = com - gripper.contacts(T, width).mean(axis=1)
     offset = np.linalg.norm(r - np.einsum("ij,ij->i", r, x)[:, None] * x, axis=1)
     pts = trimesh.sample.sample_surface(mesh, n_surface, seed=0)[0]
     P = np.einsum("nji,nkj->nki", T[:, :3, :3], pts[None] - T[:, None, :3, 3])  # (N, K, 3) surface points in each hand frame
