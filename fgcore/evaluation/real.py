@@ -59,7 +59,6 @@ DEFAULT_ROOT = Path(__file__).resolve().parents[2].parent / "shared" / "data" / 
 @dataclass(frozen=True)
 class EvaluateRealConfig:
     """The ``evaluate_real`` section of params.yaml."""
-
     root: str = "auto"
     """ACRONYM folder (``grasps/*.h5`` and the meshes they name). ``auto``: ``../shared/data/acronym_more``
     beside the repository when it is there, else the stage records that no real data was found
@@ -82,7 +81,6 @@ class EvaluateRealConfig:
     ``registry`` (the category's ``up_axis``)."""
     limit: int = 0
     """At most this many objects (0 = all)."""
-
     def validate(self) -> None:
         check(self.split in ("all",) + HALVES, "split", f"expected all, {' or '.join(HALVES)}, got {self.split!r}")
         check(self.views >= 1, "views", "must be >= 1")
@@ -125,7 +123,6 @@ def fingerprint(files: list[Path]) -> str:
 
 def pairwise_distance(T_a: np.ndarray, T_b: np.ndarray, chunk: int = 256) -> np.ndarray:
     """(N, M) symmetry-aware mean control-point distances (m) between pose sets (N|M, 4, 4)."""
-
     ca = control_points(T_a)  # (N, 5, 3)
     cb, cb_sym = control_points(T_b), control_points(T_b, symmetric=True)  # (M, 5, 3)
     out = np.empty((len(ca), len(cb)))
@@ -155,7 +152,6 @@ def canonical_object(h5: Path, spec, up: str = "detect"):
     """(canonical mesh, successful FleX labels (S, 4, 4) in it, FleX success share, up axis used,
     source mesh, T_canon_src (4, 4)) of an h5; ``up``: "detect" (from the shape) or "registry"
     (the category's ``up_axis``)."""
-
     g = read_acronym(h5)
     mesh_src = load_acronym_mesh(h5)
     mesh, T_canon_src, up_axis, _ = canonicalize_as(mesh_src, spec, "auto" if up == "detect" else None)
@@ -171,7 +167,6 @@ def sim_scores(mesh_src, T_canon_src: np.ndarray, T_true: np.ndarray, widths: np
     the table fail as ``table_collision``; a seeded uniform sample of at most ``max_scored`` (with
     the best) is simulated in the h5's own frame (``T_src = inv(T_canon_src) @ T_true``, so the
     calibration's cached decompositions of ``mesh_src`` are reused), hand fully open at the start."""
-
     if len(T_true) == 0:
         return {"sim_success": None, "sim_best": None, "sim_scored": 0, "sim_reasons": {}}
     idx = scoring_sample(len(T_true), max_scored, rng, best=0)
@@ -187,7 +182,6 @@ def sim_scores(mesh_src, T_canon_src: np.ndarray, T_true: np.ndarray, widths: np
 def antipodal_baseline(view, rng) -> tuple[np.ndarray, np.ndarray]:
     """The model-free baseline of Table I (antipodal sampler on the partial cloud) on the same
     view -> (T_cam_gripper (M, 4, 4) best first, widths (M,))."""
-
     T_cam_world = invert(view.T_world_cam)
     T_cam, w, _ = sample_antipodal_cloud(view.partial_cloud().astype(np.float64), np.zeros(3), T_cam_world[:3, 3],
                                          T_cam_world[:3, 2], AntipodalCloudConfig(), rng)
@@ -200,7 +194,6 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
     """Observe one real object ``views`` times, predict, score each view against the labels and,
     with ``sim_config``, in the simulator on the true mesh; the antipodal baseline likewise (its
     simulation only with ``sim_baseline``: it does not depend on the bundle)."""
-
     spec = settings.base.category(category)
     mesh, T_success, base_rate, up_axis, mesh_src, T_canon_src = canonical_object(h5, spec, up)
     rows = []
@@ -239,13 +232,11 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
 def real_files(roots, split: str = "all") -> list[Path]:
     """The ACRONYM grasp files (``grasps/*.h5``) under ``roots``, sorted, only the objects of the
     simulator split's half ``split`` (``tune`` / ``val``; ``all``: every one); [] when there are none."""
-
     files = sorted(f for r in roots for f in Path(r).glob("grasps/*.h5"))
     if files and split != "all":
         chosen = set(load_split()[split])
         files = [f for f in files if object_name(f) in chosen]
     return files
-
 
 
 def half_of(name: str, split: dict[str, list[str]]) -> str:
