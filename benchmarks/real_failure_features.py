@@ -37,7 +37,7 @@ import trimesh
 
 from fgcore import gripper
 from fgcore.evaluation.protocol import score, scoring_sample, table_collisions
-from fgcore.evaluation.real import DEFAULT_ROOT, canonical_object, real_files
+from fgcore.evaluation.real import DEFAULT_ROOT, canonical_object, predicted_views, real_files
 from fgcore.transfer.pipeline import centre_of_mass, gravity_torque_arm
 from fgcore.transforms import invert
 
@@ -95,19 +95,13 @@ def within_object_auc(y: np.ndarray, s: np.ndarray, obj: np.ndarray) -> float | 
 def scored_view(h5: Path, category: str, bundle, settings, render_cfg, sim_config, runner, max_scored: int) -> dict:
     """One view of a real object: its scored grasps' verdicts and features."""
     from fgcore.config import rng as make_rng
-    from fgcore.predict import ObservedView, predict
-    from fgcore.render.render import render_object_views
-    from fgcore.sim.calibrate import object_name
 
-    spec = settings.base.category(category)
     rng = make_rng(settings.base, "real_labels", h5.name, 0)
-    mesh, _, _, _, mesh_src, T_canon_src = canonical_object(h5, spec, "detect")
-    view = next(iter(render_object_views(mesh, 1, render_cfg, rng, object_id=object_name(h5), category=category)))
-    res = predict(ObservedView(view, "given", "given"), category, bundle, settings, rng)
-    T_est, T_cam, w = res.poses()
+    mesh, _, _, _, mesh_src, T_canon_src = canonical_object(h5, settings.base.category(category), "detect")
+    view, res, _, T_true, w, _ = next(predicted_views(mesh, h5, category, bundle, settings, render_cfg, rng, 1))
+    T_est = res.poses()[0]
     if not len(T_est):
         return {}
-    T_true = np.einsum("ij,njk->nik", invert(invert(view.T_world_cam) @ view.T_world_obj), T_cam)
     idx = scoring_sample(len(T_true), max_scored, make_rng(settings.base, "real_labels", view.view_id, "sim", 0), best=0)
     out = score(mesh_src, np.einsum("ij,njk->nik", invert(T_canon_src), T_true), None, idx, sim_config, runner,
                 table_collisions(T_true, w, view.T_world_obj))

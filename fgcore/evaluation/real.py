@@ -47,13 +47,14 @@ from fgcore.predict import ObservedView, predict
 from fgcore.render.render import render_object_views
 from fgcore.schemas import REAL_SCHEMA
 from fgcore.sim import LocalRunner
-from fgcore.sim.calibrate import load_split, object_name
+from fgcore.sim.calibrate import DATA_ROOTS, load_split, object_name
 from fgcore.transforms import invert
 
 log = logging.getLogger(__name__)
 
-DEFAULT_ROOT = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "acronym_more"
-"""``root: auto``: the real objects beside the repository (``../shared/data/acronym_more``)."""
+DEFAULT_ROOT = DATA_ROOTS[1]
+"""``root: auto``: the real objects beside the repository (``../shared/data/acronym_more``, the
+simulator calibration's second root)."""
 
 
 @dataclass(frozen=True)
@@ -188,6 +189,20 @@ def antipodal_baseline(view, rng) -> tuple[np.ndarray, np.ndarray]:
     return T_cam, w
 
 
+def predicted_views(mesh, h5: Path, category: str, bundle, settings, render_cfg, rng, views: int):
+    """Render ``views`` table-top views of a real object's canonical ``mesh`` and ``predict`` on each
+    -> yields (view, predict result, T_cam_obj_true (4, 4), its grasps in the true canonical frame
+    (N, 4, 4) in rank order, their widths (N,), predict's wall seconds)."""
+    for view in render_object_views(mesh, views, render_cfg, rng, object_id=object_name(h5), category=category):
+        t = time.perf_counter()
+        res = predict(ObservedView(view, "given", "given"), category, bundle, settings, rng)
+        wall = time.perf_counter() - t
+        _, T_cam, w = res.poses()
+        T_cam_obj_true = invert(view.T_world_cam) @ view.T_world_obj
+        T_true = np.einsum("ij,njk->nik", invert(T_cam_obj_true), T_cam) if len(T_cam) else np.zeros((0, 4, 4))
+        yield view, res, T_cam_obj_true, T_true, w, wall
+
+
 def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, radius: float, views: int,
                  up: str = "detect", sim_config=None, runner=None, max_scored: int = 40, seed: int = 0,
                  sim_baseline: bool = True) -> list[dict]:
@@ -197,14 +212,7 @@ def score_object(h5: Path, category: str, bundle, settings, render_cfg, rng, rad
     spec = settings.base.category(category)
     mesh, T_success, base_rate, up_axis, mesh_src, T_canon_src = canonical_object(h5, spec, up)
     rows = []
-    for view in render_object_views(mesh, views, render_cfg, rng, object_id=object_name(h5),
-                                    category=category):
-        t = time.perf_counter()
-        res = predict(ObservedView(view, "given", "given"), category, bundle, settings, rng)
-        wall = time.perf_counter() - t
-        _, T_cam, w = res.poses()
-        T_cam_obj_true = invert(view.T_world_cam) @ view.T_world_obj
-        T_true = np.einsum("ij,njk->nik", invert(T_cam_obj_true), T_cam) if len(T_cam) else np.zeros((0, 4, 4))
+    for view, res, T_cam_obj_true, T_true, w, wall in predicted_views(mesh, h5, category, bundle, settings, render_cfg, rng, views):
         rot = np.clip((np.trace(res.T_cam_obj[:3, :3].T @ T_cam_obj_true[:3, :3]) - 1) / 2, -1, 1)
         up = np.clip(res.T_cam_obj[:3, 2] @ T_cam_obj_true[:3, 2], -1, 1)  # symmetric categories: only the up axis is defined
         row = {"object": view.object_id, "category": category, "view": view.view_id, "wall_s": wall, "up_axis": up_axis,
